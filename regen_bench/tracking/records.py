@@ -1,0 +1,205 @@
+"""Tidy, self-describing per-cell records under ``results/<sweep>/<cell>/``.
+
+A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
+
+``status.json``
+    ``{"format_version", "status": "done"|"failed", "reason", "cell", "sweep", "seconds"}``
+``record.json``
+    resolved config, axes (data/segmentation/model), seeds, best parameters,
+    search space, dataset description + fingerprint, class names, stages
+    (computed/reused + cache key), environment (versions, git revision,
+    CPU/GPU), timings.
+``metrics.csv``
+    one row per (seed, table, classification, metric): columns ``METRIC_COLUMNS``.
+    Table ``"4.3"`` rows have classification ``"nn"``; table ``"4.4"`` rows
+    have classification ``"optimal"`` or ``"nn"``.
+``per_class.csv``   ``cell, seed, class, precision, recall, f1, support``
+``trials.csv``      ``cell, role, trial, state, value, param_*, fold_*``
+``confusion.csv``   ``cell, seed, true, pred, value`` (rows normalised to 1)
+``history.csv``     ``cell, seed, role, epoch, split, loss, recon, mmd, cel``
+``class_distribution.csv``  ``cell, level, class, timesteps``
+``zcv_example.csv`` ``t, position, velocity, threshold, event`` (Figure 3.2)
+``examples.npz``    one test interaction per class (metres), see ``write_examples``
+
+Every file is written to a temporary name in the same directory and renamed
+into place, so a reader never sees a torn file; ``status.json`` is written
+last, so a cell directory without it is incomplete and ignored.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "FORMAT_VERSION",
+    "METRIC_COLUMNS",
+    "TABLE_43_METRICS",
+    "TABLE_44_METRICS",
+    "RecordError",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "write_json",
+    "write_csv",
+    "write_status",
+    "write_examples",
+    "read_status",
+    "read_json",
+]
+
+log = logging.getLogger(__name__)
+
+FORMAT_VERSION = 1
+
+METRIC_COLUMNS = ["cell", "data", "segmentation", "model", "seed", "table",
+                  "classification", "metric", "value"]
+
+#: Network metrics (thesis Table 4.3), classification "nn".
+TABLE_43_METRICS = ("cel", "accuracy", "balanced_accuracy", "f1_macro", "mse")
+
+#: Pipeline metrics (thesis Table 4.4), classification "optimal" and "nn".
+TABLE_44_METRICS = ("bip_mse", "bip_rmse_cm", "coverage", "bip_time_mean_s",
+                    "bip_time_p50_s", "bip_time_p99_s", "step_time_mean_s",
+                    "step_time_p50_s", "step_time_p99_s", "realtime_margin",
+                    "bip_dofs")
+
+
+class RecordError(ValueError):
+    """A record file is missing, malformed or of another format version."""
+
+
+def _json_default(obj: Any):
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _clean_floats(obj: Any):
+    """Replace NaN/inf by None so the JSON is standard."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean_floats(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean_floats(v) for v in obj]
+    return obj
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temp file + rename (never torn)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path: str | os.PathLike, obj: Mapping[str, Any]) -> Path:
+    """Deterministic JSON (sorted keys, 2-space indent, NaN -> null)."""
+    text = json.dumps(_clean_floats(json.loads(json.dumps(obj, default=_json_default))),
+                      indent=2, sort_keys=True, allow_nan=False)
+    return atomic_write_text(path, text + "\n")
+
+
+def write_csv(path: str | os.PathLike, frame: pd.DataFrame) -> Path:
+    """Deterministic CSV (no index, full float precision)."""
+    return atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g", lineterminator="\n"))
+
+
+def write_status(cell_dir: str | os.PathLike, *, status: str, reason: str, cell: str,
+                 sweep: str, seconds: float) -> Path:
+    """Write ``status.json`` last: it marks the cell directory complete."""
+    if status not in ("done", "failed"):
+        raise ValueError(f"status must be 'done' or 'failed', got {status!r}")
+    return write_json(Path(cell_dir) / "status.json", {
+        "format_version": FORMAT_VERSION, "status": status, "reason": reason,
+        "cell": cell, "sweep": sweep, "seconds": float(seconds)})
+
+
+def write_examples(path: str | os.PathLike, examples: list[Mapping[str, Any]], *, fps: float,
+                   dof_names_observed: list[str] | None = None,
+                   dof_names_controlled: list[str] | None = None,
+                   skeleton_edges: np.ndarray | None = None) -> Path:
+    """Store one test interaction per class, in metres, pickle-free.
+
+    Each example: ``{"name": str, "class": str, "observed": (T, D_o),
+    "recorded": (T, D_c), "generated": (T, D_c), "labels": (T,) str true
+    class per step}``. Keys in the npz: ``names``, ``classes``,
+    ``observed_<i>``, ``recorded_<i>``, ``generated_<i>``, ``labels_<i>``,
+    ``fps``, optional ``dof_names_observed``, ``dof_names_controlled``,
+    ``skeleton_edges`` ``(E, 2)``.
+    """
+    arrays: dict[str, np.ndarray] = {
+        "names": np.array([str(e["name"]) for e in examples], dtype=str),
+        "classes": np.array([str(e["class"]) for e in examples], dtype=str),
+        "fps": np.array(float(fps)),
+    }
+    for i, e in enumerate(examples):
+        arrays[f"observed_{i}"] = np.asarray(e["observed"], dtype=np.float64)
+        arrays[f"recorded_{i}"] = np.asarray(e["recorded"], dtype=np.float64)
+        arrays[f"generated_{i}"] = np.asarray(e["generated"], dtype=np.float64)
+        arrays[f"labels_{i}"] = np.asarray(e.get("labels", []), dtype=str)
+    if dof_names_observed is not None:
+        arrays["dof_names_observed"] = np.asarray(dof_names_observed, dtype=str)
+    if dof_names_controlled is not None:
+        arrays["dof_names_controlled"] = np.asarray(dof_names_controlled, dtype=str)
+    if skeleton_edges is not None:
+        arrays["skeleton_edges"] = np.asarray(skeleton_edges, dtype=np.int64).reshape(-1, 2)
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def read_json(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise RecordError(f"{path}: file is missing") from None
+    except json.JSONDecodeError as exc:
+        raise RecordError(f"{path}: not valid JSON ({exc})") from None
+
+
+def read_status(cell_dir: str | os.PathLike) -> dict:
+    """Read and validate ``status.json`` of a cell directory."""
+    path = Path(cell_dir) / "status.json"
+    status = read_json(path)
+    version = status.get("format_version")
+    if version != FORMAT_VERSION:
+        raise RecordError(f"{path}: record format version {version!r}, this regen_bench "
+                          f"reads version {FORMAT_VERSION}; rerun the sweep or use a matching version")
+    for key in ("status", "reason", "cell", "seconds"):
+        if key not in status:
+            raise RecordError(f"{path}: missing key {key!r}")
+    return status
