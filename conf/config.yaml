@@ -1,0 +1,33 @@
+# regen_bench main configuration: one grid cell = one job.
+# Axes of variation are config groups; a sweep (conf/sweep/*.yaml) enumerates them.
+defaults:
+  - data: synthetic
+  - segmentation: seg
+  - model: mtl_rwae
+  - bip: default
+  - gating: default
+  - tuning: random
+  - profile: quick
+  - _self_
+
+seed: 0                 # run seed: cell, trial, fold and refit seeds derive from it
+device: cpu             # torch device for training (cpu | cuda)
+cache: true             # content-addressed stage cache under ${paths.sweeps}/cache
+torch_threads: 1        # torch threads per job (1 when jobs run in parallel)
+max_parallel_cells: 2   # cap on cells computing at once on one machine (any launcher)
+sweep_name: ${data.name}-${profile.name}
+paths:
+  results: results
+  sweeps: sweeps
+
+hydra:
+  run:
+    dir: ${paths.sweeps}/${sweep_name}/runs/${model.name}-${segmentation.name}
+  sweep:
+    dir: ${paths.sweeps}/${sweep_name}/multirun
+    subdir: ${hydra:job.override_dirname}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [sweep, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device]

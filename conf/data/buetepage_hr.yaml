@@ -1,0 +1,6 @@
+# Buetepage human-robot (ABB YuMi) recordings (../shared/data/buetepage_hr).
+name: buetepage_hr
+loader: buetepage_hr
+target_fps: 5.0
+path: ../shared/data/buetepage_hr/traj_data.npz
+allow_pickle: true

@@ -1,0 +1,7 @@
+# NuiSI human-human recordings, preprocessed (../shared/data/nuisi). Legacy
+# pickled object arrays: loading needs an explicit allow_pickle: true.
+name: nuisi
+loader: nuisi
+target_fps: 5.0
+path: ../shared/data/nuisi/traj_data.npz
+allow_pickle: true

@@ -1,0 +1,8 @@
+# Optuna random search inside each cell over the Table A.1 domains.
+sampler: random
+storage: null           # null: a journal file under ${paths.sweeps}; or an RDB URL (postgresql+psycopg://...)
+space:
+  latent_dim: {low: 5, high: 20, type: int}
+  lam: {low: 0.0, high: 10.0, type: float}
+  lr: {low: 1.0e-4, high: 1.0e-1, type: float, log: true}
+  dropout: {low: 0.0, high: 0.75, type: float}

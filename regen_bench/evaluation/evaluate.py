@@ -1,0 +1,158 @@
+"""Evaluation of a trained cell on the test split: Table 4.3 and Table 4.4 rows.
+
+Network metrics come from whole-sequence passes; pipeline metrics from the
+batch conditioning path (:func:`run_interaction`), which uses the same
+:class:`~regen_bench.pipeline.regen.Conditioner` as the streaming pipeline,
+under optimal (true-label) and NN classification. The streaming pipeline is
+run too, to time full steps (network + gate + BIP) as a robot would see them.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix,
+                                            cross_entropy, normalise_rows, per_class_scores,
+                                            percentiles)
+from regen_bench.pipeline.regen import Conditioner, ReGenPipeline
+
+__all__ = ["InteractionRun", "run_interaction", "evaluate_networks", "evaluate_pipeline",
+           "stream_interaction"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class InteractionRun:
+    """Per-step results of one test interaction.
+
+    commands: ``(T, D_c)`` normalised controlled-agent commands;
+    primitives: ``(T,)`` int (-1: no inference); phases: ``(T,)`` (NaN without
+    inference); bip_seconds: ``(T,)``; probs: ``(T, K)``.
+    """
+
+    commands: np.ndarray
+    primitives: np.ndarray
+    phases: np.ndarray
+    bip_seconds: np.ndarray
+    probs: np.ndarray
+
+
+def run_interaction(pipeline: ReGenPipeline, observed: np.ndarray, initial_command: np.ndarray,
+                    probs: np.ndarray | None = None) -> InteractionRun:
+    """Batch path over one interaction.
+
+    observed: ``(T, D_o)`` normalised observed agent; initial_command: ``(D_c,)``
+    normalised pose held before the first inference; probs: ``(T, K)`` to
+    override the network's classification (optimal classification), or None.
+    """
+    rep, nn_probs = pipeline.perception.run(observed)
+    probs = nn_probs if probs is None else probs
+    cond = Conditioner(pipeline.library, pipeline.gate, pipeline.perception)
+    cond.reset(initial_command)
+    T = observed.shape[0]
+    commands = np.empty((T, pipeline.library_controlled_dims()))
+    prims = np.full(T, -1, dtype=np.int64)
+    phases = np.full(T, np.nan)
+    secs = np.zeros(T)
+    for t in range(T):
+        _, phase, cmd, s = cond.step(rep[t], probs[t])
+        commands[t] = cmd
+        if phase is not None:
+            prims[t], phases[t] = cond.current, phase
+        secs[t] = s
+    return InteractionRun(commands, prims, phases, secs, np.asarray(probs))
+
+
+def stream_interaction(pipeline: ReGenPipeline, observed_m: np.ndarray, initial_command_m: np.ndarray):
+    """Streaming path: ``pipeline.step`` per row of ``observed_m`` ``(T, D_o)`` metres.
+
+    Returns (commands ``(T, D_c)`` normalised, primitives ``(T,)``, phases ``(T,)``, step seconds ``(T,)``).
+    """
+    pipeline.reset(initial_command_m)
+    T = observed_m.shape[0]
+    cmds = np.empty((T, pipeline.controlled_norm.mean.shape[0]))
+    prims = np.full(T, -1, dtype=np.int64)
+    phases = np.full(T, np.nan)
+    secs = np.zeros(T)
+    for t in range(T):
+        out = pipeline.step(observed_m[t])
+        cmds[t] = out.controlled_normalised
+        if out.primitive is not None:
+            prims[t], phases[t] = out.primitive, out.phase
+        secs[t] = out.step_seconds
+    return cmds, prims, phases, secs
+
+
+def evaluate_networks(probs: Sequence[np.ndarray], targets: Sequence[np.ndarray],
+                      class_names: Sequence[str], recon_mse: float) -> tuple[dict, np.ndarray, dict]:
+    """Table 4.3 metrics from per-recording ``(T_i, K)`` probabilities and ``(T_i,)`` targets.
+
+    Returns (metrics dict, row-normalised confusion ``(K, K)``, per-class scores).
+    """
+    P = np.concatenate([np.asarray(p) for p in probs])
+    y = np.concatenate([np.asarray(t) for t in targets]).astype(np.int64)
+    pred = P.argmax(axis=1)
+    cm = confusion_matrix(pred, y, len(class_names))
+    scores = per_class_scores(cm)
+    present = scores["support"] > 0
+    metrics = {
+        "cel": cross_entropy(P, y),
+        "accuracy": accuracy(pred, y),
+        "balanced_accuracy": balanced_accuracy(cm),
+        "f1_macro": float(np.mean(scores["f1"][present])) if present.any() else float("nan"),
+        "mse": float(recon_mse),
+    }
+    return metrics, normalise_rows(cm), scores
+
+
+def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], controlled: Sequence[np.ndarray],
+                      controlled_m: Sequence[np.ndarray], observed_m: Sequence[np.ndarray],
+                      targets: Sequence[np.ndarray], fps: float, stream: bool = True):
+    """Table 4.4 metrics under optimal and NN classification.
+
+    observed/controlled: per test recording, normalised ``(T_i, D)``;
+    controlled_m/observed_m: the same in metres; targets: ``(T_i,)`` classes.
+    The robot starts holding its first recorded pose. Returns
+    ``({"optimal": metrics, "nn": metrics}, {"nn": [commands per recording (T_i, D_c) metres]})``.
+    """
+    K = len(pipeline.library.class_names)
+    results, generated = {}, {}
+    step_secs = []
+    if stream:
+        for x_m, c_m in zip(observed_m, controlled_m):
+            _, _, _, secs = stream_interaction(pipeline, x_m, c_m[0])
+            step_secs.append(secs)
+    step_p = percentiles(np.concatenate(step_secs) if step_secs else np.zeros(0))
+    for mode in ("optimal", "nn"):
+        sq, sq_m, covered, n_steps, bip = [], [], 0, 0, []
+        gen = []
+        for x, c, c_m, y in zip(observed, controlled, controlled_m, targets):
+            probs = np.eye(K)[np.asarray(y, dtype=np.int64)] if mode == "optimal" else None
+            run = run_interaction(pipeline, x, c[0], probs=probs)
+            sq.append(((run.commands - c) ** 2).ravel())
+            cmd_m = pipeline.controlled_norm.inverse_transform(run.commands)
+            gen.append(cmd_m)
+            sq_m.append(((cmd_m - c_m) ** 2).ravel())
+            inferred = run.primitives >= 0
+            covered += int(inferred.sum())
+            n_steps += len(y)
+            bip.append(run.bip_seconds[inferred])
+        bip_p = percentiles(np.concatenate(bip))
+        m = {
+            "bip_mse": float(np.mean(np.concatenate(sq))),
+            "bip_rmse_cm": float(np.sqrt(np.mean(np.concatenate(sq_m))) * 100.0),
+            "coverage": covered / max(n_steps, 1),
+            "bip_time_mean_s": bip_p["mean"], "bip_time_p50_s": bip_p["p50"], "bip_time_p99_s": bip_p["p99"],
+            "step_time_mean_s": step_p["mean"], "step_time_p50_s": step_p["p50"],
+            "step_time_p99_s": step_p["p99"],
+            "realtime_margin": (1.0 / fps) / step_p["p99"] if step_p["p99"] > 0 else float("nan"),
+            "bip_dofs": float(pipeline.library.n_dofs),
+        }
+        results[mode] = m
+        generated[mode] = gen
+    return results, generated

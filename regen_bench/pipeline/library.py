@@ -1,0 +1,134 @@
+"""A library of Bayesian Interaction Primitives: one BIP per class (thesis 3.2.4).
+
+Each class's demonstrations are its training segments (Seg/SegW) or whole
+interactions (NoSeg) as ``[observed representation, controlled
+representation]`` trajectories ``(n_steps, D_o + D_c)``: encoded ``z^o, z^c``
+in the RWAE configurations, normalised joints in CL-only. The basis of each
+primitive is chosen by an information criterion (thesis 4.2.2).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from regen_bench.bip import BipFilter, fit_primitive, make_basis, select_basis
+
+__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "build_library"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class BipConfig:
+    """BIP settings; ``candidates`` are ``(type, degree, scale)`` triples."""
+
+    mode: str = "robust"
+    criterion: str = "aic"
+    candidates: tuple = (("gaussian", 8, 0.02),)
+    process_var: float = 1e-8
+    noise_scale: float = 1.0
+    controlled_noise: float = 1e4
+
+    def __post_init__(self):
+        if self.mode not in ("robust", "reference"):
+            raise ValueError(f"bip.mode must be 'robust' or 'reference', got {self.mode!r}")
+        if self.criterion not in ("aic", "bic"):
+            raise ValueError(f"bip.criterion must be 'aic' or 'bic', got {self.criterion!r}")
+        if not self.candidates:
+            raise ValueError("bip.candidates must list at least one [type, degree, scale]")
+
+
+@dataclass
+class PrimitiveLibrary:
+    """One fitted primitive per class (``None`` where a class had fewer than 2 demos)."""
+
+    primitives: tuple
+    class_names: tuple[str, ...]
+    cyclic: tuple[bool, ...]
+    n_observed: int
+    n_controlled: int
+    config: BipConfig
+    basis_choice: tuple = ()
+    n_demos: tuple[int, ...] = ()
+    selection: list = field(default_factory=list)
+
+    @property
+    def n_dofs(self) -> int:
+        return self.n_observed + self.n_controlled
+
+    def make_filter(self, k: int) -> BipFilter:
+        """A fresh filter on primitive ``k`` observing the first ``n_observed`` DOFs."""
+        prim = self.primitives[k]
+        if prim is None:
+            raise ValueError(f"class {self.class_names[k]!r} has no primitive (too few training demos)")
+        return BipFilter(prim, observed_dofs=np.arange(self.n_observed), mode=self.config.mode,
+                         process_var=self.config.process_var, noise_scale=self.config.noise_scale,
+                         controlled_noise=self.config.controlled_noise)
+
+
+def collect_demos(segments: Sequence[Sequence], observed: Sequence[np.ndarray],
+                  controlled: Sequence[np.ndarray], recordings: Sequence[int], n_classes: int):
+    """Gather per-class demonstrations.
+
+    segments: per recording, its segments (``start, stop, label, phase_span()``).
+    observed, controlled: per recording ``(T_i, D_o)``, ``(T_i, D_c)`` representations.
+    recordings: the recording indices to use (the training split).
+    Returns ``(demos, offsets)``: per class a list of ``(n_steps, D_o + D_c)``
+    arrays and their ``(start_phase, end_phase)``.
+    """
+    demos: list[list[np.ndarray]] = [[] for _ in range(n_classes)]
+    offsets: list[list[tuple[float, float]]] = [[] for _ in range(n_classes)]
+    for r in recordings:
+        both = np.concatenate([observed[r], controlled[r]], axis=1)
+        for seg in segments[r]:
+            if seg.stop - seg.start < 3:
+                continue
+            demos[seg.label].append(both[seg.start:seg.stop])
+            offsets[seg.label].append(tuple(float(v) for v in seg.phase_span()))
+    return demos, offsets
+
+
+def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Sequence[tuple]],
+                  class_names: Sequence[str], cyclic: Sequence[bool], n_observed: int,
+                  config: BipConfig) -> PrimitiveLibrary:
+    """Fit one primitive per class, choosing its basis by ``config.criterion``."""
+    prims, choices, counts, selection = [], [], [], []
+    n_dofs = None
+    for k, name in enumerate(class_names):
+        d = list(demos[k])
+        counts.append(len(d))
+        if len(d) < 2:
+            log.warning("class %s has %d training demos; no primitive", name, len(d))
+            prims.append(None)
+            choices.append(None)
+            continue
+        n_dofs = d[0].shape[1]
+        cands = [(str(t), int(deg), None if s is None else float(s)) for t, deg, s in config.candidates]
+        if len(cands) > 1:
+            basis, table = select_basis(d, candidates=cands, criterion=config.criterion)
+            for row in table:
+                selection.append({"class": name, **{kk: (vv if isinstance(vv, (int, float, str)) or vv is None else str(vv))
+                                                     for kk, vv in dict(row).items()}})
+        else:
+            t, deg, s = cands[0]
+            basis = make_basis(t, degree=deg, scale=s) if s is not None else make_basis(t, degree=deg)
+        prim = fit_primitive(d, basis, phase_offsets=list(offsets[k]), cyclic=bool(cyclic[k]))
+        prims.append(prim)
+        choices.append(_describe_basis(basis))
+    if n_dofs is None:
+        raise ValueError("no class has at least 2 training demonstrations; cannot build a BIP library")
+    return PrimitiveLibrary(primitives=tuple(prims), class_names=tuple(class_names),
+                            cyclic=tuple(bool(c) for c in cyclic), n_observed=int(n_observed),
+                            n_controlled=int(n_dofs - n_observed), config=config,
+                            basis_choice=tuple(choices), n_demos=tuple(counts), selection=selection)
+
+
+def _describe_basis(basis) -> str:
+    name = type(basis).__name__.replace("Basis", "").lower()
+    deg = getattr(basis, "degree", None)
+    scale = getattr(basis, "scale", None)
+    return f"{name}({deg}{'' if scale is None else f', {scale:g}'})"

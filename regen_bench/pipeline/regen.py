@@ -1,0 +1,235 @@
+"""The streaming ReGen pipeline: classify -> gate (Algorithm 1) -> condition a BIP -> command.
+
+``pipeline.step(x_observed_t)`` takes the observed agent's joints at one step
+``(D_o,)`` in metres and returns a :class:`StepOutput` with the class
+probabilities, the chosen primitive, its phase, the controlled agent's
+predicted joints ``(D_c,)`` in metres and the time the BIP conditioning and
+the whole step took. No Hydra, no file writes, nothing that grows with time.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from regen_bench.pipeline.gating import GateConfig, decide_gate
+from regen_bench.pipeline.library import PrimitiveLibrary
+
+__all__ = ["StepOutput", "Perception", "MtlPerception", "SeparatePerception", "RawPerception",
+           "Conditioner", "ReGenPipeline"]
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """What one pipeline step returns.
+
+    probs: ``(K,)``; primitive: class index or ``None``; branch: gate branch;
+    phase: estimated phase (``None`` without inference); controlled: ``(D_c,)``
+    metres; controlled_normalised: ``(D_c,)`` z-scored; bip_seconds and
+    step_seconds: wall time of the BIP conditioning and of the whole step.
+    """
+
+    probs: np.ndarray
+    primitive: int | None
+    primitive_name: str | None
+    branch: str
+    phase: float | None
+    controlled: np.ndarray
+    controlled_normalised: np.ndarray
+    bip_seconds: float
+    step_seconds: float
+
+
+class Perception:
+    """The network side: per step, the BIP's observed representation and class probabilities."""
+
+    latent = False
+
+    def reset(self) -> None:
+        raise NotImplementedError
+
+    def step(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x ``(D_o,)`` normalised -> (representation ``(D_rep,)``, probs ``(K,)``)."""
+        raise NotImplementedError
+
+    def run(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whole sequence ``(T, D_o)`` -> (``(T, D_rep)``, ``(T, K)``), same numbers as ``step``."""
+        raise NotImplementedError
+
+    def decode(self, rep_t: np.ndarray, rep_prev: np.ndarray) -> np.ndarray:
+        """The controlled agent's representation at t -> normalised joints ``(D_c,)``."""
+        return rep_t
+
+    def initial_representation(self, n: int) -> np.ndarray:
+        return np.zeros(n)
+
+
+class MtlPerception(Perception):
+    """MTL RWAE: one network encodes and classifies."""
+
+    latent = True
+
+    def __init__(self, net):
+        self.net = net
+        self.reset()
+
+    def reset(self):
+        self._state = self.net.initial_state()
+
+    def step(self, x):
+        z, probs, self._state = self.net.step(x, self._state)
+        return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
+
+    def run(self, x):
+        return self.net.encode(x).astype(np.float64), self.net.predict_proba(x).astype(np.float64)
+
+    def decode(self, rep_t, rep_prev):
+        return self.net.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+
+
+class SeparatePerception(Perception):
+    """RWAE + CL: a plain RWAE encodes, a separate recurrent classifier classifies."""
+
+    latent = True
+
+    def __init__(self, rwae, classifier):
+        self.rwae, self.classifier = rwae, classifier
+        self.reset()
+
+    def reset(self):
+        self._zs = self.rwae.initial_state()
+        self._cs = self.classifier.initial_state()
+
+    def step(self, x):
+        z, _, self._zs = self.rwae.step(x, self._zs)
+        _, probs, self._cs = self.classifier.step(x, self._cs)
+        return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
+
+    def run(self, x):
+        return self.rwae.encode(x).astype(np.float64), self.classifier.predict_proba(x).astype(np.float64)
+
+    def decode(self, rep_t, rep_prev):
+        return self.rwae.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+
+
+class RawPerception(Perception):
+    """CL only: the classifier gates BIPs that work on the normalised joints."""
+
+    def __init__(self, classifier):
+        self.classifier = classifier
+        self.reset()
+
+    def reset(self):
+        self._cs = self.classifier.initial_state()
+
+    def step(self, x):
+        _, probs, self._cs = self.classifier.step(x, self._cs)
+        return np.asarray(x, dtype=np.float64), np.asarray(probs, dtype=np.float64)
+
+    def run(self, x):
+        return np.asarray(x, dtype=np.float64), self.classifier.predict_proba(x).astype(np.float64)
+
+
+class OracleProbabilities:
+    """Optimal classification: one-hot probabilities of the true per-step classes."""
+
+    def __init__(self, targets: np.ndarray, n_classes: int):
+        self.onehot = np.eye(n_classes)[np.asarray(targets, dtype=np.int64)]
+
+
+class Conditioner:
+    """Gate + BIP conditioning + command hold, shared by the streaming and batch paths."""
+
+    def __init__(self, library: PrimitiveLibrary, gate: GateConfig, perception: Perception):
+        self.library, self.gate, self.perception = library, gate, perception
+        self._filters: dict[int, object] = {}
+        self.reset(np.zeros(library.n_controlled), np.zeros(0))
+
+    def reset(self, initial_command_normalised: np.ndarray, initial_rep: np.ndarray | None = None):
+        """Start an interaction; the robot holds ``initial_command`` until the first inference."""
+        self.current: int | None = None
+        self.inferred_last = False
+        self.phase: float | None = None
+        self.command = np.array(initial_command_normalised, dtype=np.float64)
+        n = self.library.n_controlled
+        self.rep_prev = (np.zeros(n) if initial_rep is None or initial_rep.size == 0
+                         else np.array(initial_rep, dtype=np.float64))
+
+    def _usable(self, k):
+        return k is not None and self.library.primitives[k] is not None
+
+    def step(self, rep_t: np.ndarray, probs_t: np.ndarray):
+        """One step -> (decision, phase, command ``(D_c,)`` normalised, bip seconds)."""
+        prev = self.current if self.inferred_last else None
+        decision = decide_gate(probs_t, prev, self.phase if self.inferred_last else None,
+                               self.library.cyclic, self.gate)
+        k = decision.primitive
+        if not self._usable(k):
+            self.inferred_last = False
+            return decision, None, self.command, 0.0
+        t0 = time.perf_counter()
+        if k != self.current:
+            # switching to a different primitive starts its filter fresh
+            filt = self._filters.get(k)
+            if filt is None:
+                filt = self._filters[k] = self.library.make_filter(k)
+            filt.reset()
+            self.current = k
+        filt = self._filters[k]
+        phase, _, _ = filt.step(rep_t[: self.library.n_observed])
+        pred = filt.predict_current()
+        bip_seconds = time.perf_counter() - t0
+        rep_c = np.asarray(pred[self.library.n_observed:], dtype=np.float64)
+        self.command = self.perception.decode(rep_c, self.rep_prev)
+        self.rep_prev = rep_c
+        self.phase = float(phase)
+        self.inferred_last = True
+        return decision, self.phase, self.command, bip_seconds
+
+
+class ReGenPipeline:
+    """Streaming inference for a robot control loop."""
+
+    def __init__(self, perception: Perception, library: PrimitiveLibrary, gate: GateConfig,
+                 observed_norm, controlled_norm, initial_command: np.ndarray | None = None):
+        self.perception, self.library, self.gate = perception, library, gate
+        self.observed_norm, self.controlled_norm = observed_norm, controlled_norm
+        self.conditioner = Conditioner(library, gate, perception)
+        self._initial = (np.asarray(controlled_norm.mean, dtype=np.float64) if initial_command is None
+                         else np.asarray(initial_command, dtype=np.float64))
+        self.reset()
+
+    @classmethod
+    def from_run(cls, path: str | Path, seed_index: int = 0) -> "ReGenPipeline":
+        """Load the pipeline of a finished cell (its ``sweeps/`` job directory or ``pipeline/`` folder)."""
+        from regen_bench.pipeline.artifacts import load_pipeline
+
+        return load_pipeline(path, seed_index=seed_index)
+
+    def library_controlled_dims(self) -> int:
+        """Number of controlled joints ``D_c`` the pipeline commands."""
+        return int(np.asarray(self.controlled_norm.mean).shape[0])
+
+    def reset(self, initial_command: np.ndarray | None = None) -> None:
+        """Between interactions: fresh network state, no primitive; hold ``initial_command`` (metres)."""
+        if initial_command is not None:
+            self._initial = np.asarray(initial_command, dtype=np.float64)
+        self.perception.reset()
+        self.conditioner.reset(self.controlled_norm.transform(self._initial[None])[0])
+
+    def step(self, x_observed: np.ndarray) -> StepOutput:
+        """One observation ``(D_o,)`` in metres -> :class:`StepOutput`."""
+        t0 = time.perf_counter()
+        x = self.observed_norm.transform(np.asarray(x_observed, dtype=np.float64)[None])[0]
+        rep, probs = self.perception.step(x)
+        decision, phase, cmd, bip_s = self.conditioner.step(rep, probs)
+        out_m = self.controlled_norm.inverse_transform(cmd[None])[0]
+        k = self.conditioner.current if phase is not None else None
+        return StepOutput(probs=probs, primitive=k,
+                          primitive_name=None if k is None else self.library.class_names[k],
+                          branch=decision.branch, phase=phase, controlled=out_m,
+                          controlled_normalised=cmd.copy(), bip_seconds=bip_s,
+                          step_seconds=time.perf_counter() - t0)

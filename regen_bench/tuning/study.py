@@ -1,0 +1,161 @@
+"""One Optuna study per search: resume-safe, duplicate-free, shareable by many workers.
+
+Trials are identified by a ``trial_index`` user attribute; parameters derive
+from ``(seed, trial_index)`` (:func:`~regen_bench.tuning.space.sample_params`).
+A worker claims the lowest index that is neither complete nor being run by a
+live worker: it asks the storage for a trial, tags it with the index, and
+yields if a lower-numbered trial claimed the same index (so two workers never
+run the same index). A trial left RUNNING by a killed worker on this host
+(its pid is gone) or with a stale heartbeat is marked FAIL and its index is
+run again, once. Rerunning a finished study adds nothing.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Callable
+
+import optuna
+from optuna.trial import TrialState
+
+from regen_bench.tuning.space import Domain, sample_params, to_distributions
+
+__all__ = ["open_storage", "run_study", "completed_trials", "TrialOutcome"]
+
+log = logging.getLogger(__name__)
+optuna.logging.set_verbosity(optuna.logging.WARNING)
+
+HEARTBEAT_STALE_S = 1800.0
+
+
+class TrialOutcome(dict):
+    """What an objective returns: ``value`` (float or None when failed), ``folds`` (list), ``reason``."""
+
+
+def open_storage(storage: str | None, default_path: str | os.PathLike):
+    """An RDB URL (``postgresql+psycopg://...``, ``sqlite:///...``) or a journal file (default)."""
+    if storage and "://" in str(storage):
+        return optuna.storages.RDBStorage(str(storage), engine_kwargs={"pool_pre_ping": True})
+    path = Path(storage) if storage else Path(default_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+    return JournalStorage(JournalFileBackend(str(path)))
+
+
+def _alive(attrs: dict) -> bool:
+    if attrs.get("host") == socket.gethostname():
+        pid = attrs.get("pid")
+        if pid is None:
+            return True
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+    return time.time() - float(attrs.get("heartbeat", time.time())) < HEARTBEAT_STALE_S
+
+
+def completed_trials(study: optuna.Study) -> dict[int, optuna.trial.FrozenTrial]:
+    """COMPLETE (and recorded-failed) trials by index; the first per index wins."""
+    out = {}
+    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+        idx = t.user_attrs.get("trial_index")
+        if idx is None or idx in out:
+            continue
+        if t.state == TrialState.COMPLETE or (t.state == TrialState.FAIL and t.user_attrs.get("failed_run")):
+            out[idx] = t
+    return out
+
+
+def _reap_dead(study: optuna.Study) -> None:
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if not _alive(t.user_attrs):
+            log.info("trial %d (index %s) was left running by a dead worker; marking it failed",
+                     t.number, t.user_attrs.get("trial_index"))
+            try:
+                study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+            except Exception as exc:  # another worker may have reaped it first
+                log.debug("could not reap trial %d: %s", t.number, exc)
+
+
+def _claim(study: optuna.Study, n_trials: int):
+    """Ask for a trial and bind it to the lowest free index; None when all are done."""
+    while True:
+        _reap_dead(study)
+        trials = study.get_trials(deepcopy=False)
+        done = set(completed_trials(study))
+        running = {t.user_attrs.get("trial_index") for t in trials if t.state == TrialState.RUNNING}
+        free = [i for i in range(n_trials) if i not in done and i not in running]
+        if not free:
+            if len(done) >= n_trials:
+                return None
+            time.sleep(0.2)  # others are running the remaining indices: wait for them
+            continue
+        trial = study.ask()
+        idx = free[0]
+        trial.set_user_attr("trial_index", idx)
+        trial.set_user_attr("host", socket.gethostname())
+        trial.set_user_attr("pid", os.getpid())
+        trial.set_user_attr("heartbeat", time.time())
+        # a lower-numbered trial with the same index wins; wait until lower ones are tagged
+        deadline = time.time() + 10.0
+        while True:
+            lower = [t for t in study.get_trials(deepcopy=False)
+                     if t.number < trial.number and t.state == TrialState.RUNNING]
+            untagged = [t for t in lower if "trial_index" not in t.user_attrs]
+            if not untagged or time.time() > deadline:
+                break
+            time.sleep(0.05)
+        clash = [t for t in study.get_trials(deepcopy=False)
+                 if t.number < trial.number and t.user_attrs.get("trial_index") == idx
+                 and t.state in (TrialState.RUNNING, TrialState.COMPLETE)]
+        if clash:
+            trial.set_user_attr("yielded", True)
+            study.tell(trial, state=TrialState.FAIL)
+            continue
+        return idx, trial
+
+
+def run_study(storage, study_name: str, space: tuple[Domain, ...], n_trials: int, seed: int,
+              objective: Callable[[dict, int], TrialOutcome], direction: str = "minimize") -> optuna.Study:
+    """Run the missing trials ``0..n_trials-1`` of ``study_name`` and return the study.
+
+    objective(params, trial_index) -> TrialOutcome(value=..., folds=[...], reason="").
+    A failed outcome (value None) is recorded as a FAIL trial with its reason
+    and is not rerun.
+    """
+    study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
+                                load_if_exists=True)
+    dists = to_distributions(space)
+    while True:
+        claimed = _claim(study, n_trials)
+        if claimed is None:
+            break
+        idx, trial = claimed
+        params = sample_params(space, seed, idx)
+        log.info("%s: trial %d/%d %s", study_name, idx + 1, n_trials,
+                 ", ".join(f"{k}={v:.4g}" for k, v in params.items()))
+        outcome = objective(params, idx)
+        folds = [float(v) for v in outcome.get("folds", [])]
+        for i, v in enumerate(folds):
+            trial.set_user_attr(f"fold_{i}", v)
+        trial.set_user_attr("params_json", {k: params[k] for k in sorted(params)})
+        for k, v in (outcome.get("attrs") or {}).items():
+            trial.set_user_attr(k, v)
+        value = outcome.get("value")
+        if value is None:
+            trial.set_user_attr("failed_run", True)
+            trial.set_user_attr("reason", str(outcome.get("reason", "failed")))
+            study.tell(trial, state=TrialState.FAIL)
+        else:
+            for name, dist in dists.items():
+                study._storage.set_trial_param(trial._trial_id, name,
+                                               dist.to_internal_repr(params[name]), dist)
+            study.tell(trial, float(value))
+    return study
