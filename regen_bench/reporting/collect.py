@@ -1,0 +1,385 @@
+"""Read the tidy per-cell records under one or several results folders.
+
+A cell directory is any folder holding ``status.json`` (found recursively);
+its other files follow :mod:`regen_bench.tracking.records`. Everything is
+returned as plain DataFrames in one :class:`Results`, each row tagged with
+the cell it came from (``cell_id``: the cell folder relative to its results
+folder, prefixed by that folder's name when several are read) and the
+configuration it belongs to (``data``, ``variant``, ``model``,
+``segmentation``).
+
+``variant`` is empty unless two cells of the same (data, model,
+segmentation) report overlapping seeds (two sweeps of the same grid); then
+it is the sweep name, so both stay visible. Cells of the same configuration
+with disjoint seeds are pooled, so several one-seed sweeps give mean +- std.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from regen_bench.tracking.records import METRIC_COLUMNS, RecordError, read_json, read_status
+
+__all__ = ["ReportError", "Results", "load_results", "find_cell_dirs", "config_key_columns",
+           "MODEL_ORDER", "SEGMENTATION_ORDER", "sort_configurations", "model_label",
+           "segmentation_label", "config_label"]
+
+log = logging.getLogger(__name__)
+
+
+class ReportError(ValueError):
+    """The results cannot be turned into a report; the message names the file."""
+
+
+#: Thesis row order; other names follow alphabetically.
+MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
+SEGMENTATION_ORDER = ("seg", "segw", "noseg")
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL"}
+_SEGMENTATION_LABELS = {"seg": "Seg", "segw": "SegW", "noseg": "No Seg"}
+
+#: Columns naming one configuration (one table row).
+config_key_columns = ["data", "variant", "model", "segmentation"]
+
+
+def model_label(name: str) -> str:
+    """Thesis name of a model (``"mtl_rwae"`` -> ``"MTL RWAE"``); unknown names as they are."""
+    return _MODEL_LABELS.get(str(name), str(name))
+
+
+def segmentation_label(name: str) -> str:
+    return _SEGMENTATION_LABELS.get(str(name), str(name))
+
+
+def config_label(model: str, segmentation: str, variant: str = "") -> str:
+    """``"MTL RWAE (Seg)"``, with ``" [variant]"`` when a variant is set."""
+    label = f"{model_label(model)} ({segmentation_label(segmentation)})"
+    return f"{label} [{variant}]" if variant else label
+
+
+def _rank(value: str, order: tuple[str, ...]) -> tuple[int, str]:
+    value = str(value)
+    return (order.index(value), "") if value in order else (len(order), value)
+
+
+def sort_configurations(frame: pd.DataFrame) -> pd.DataFrame:
+    """Order rows like the thesis: data, variant, then model and segmentation order."""
+    if frame.empty:
+        return frame.reset_index(drop=True)
+    keys = pd.DataFrame({
+        "_d": frame["data"].astype(str) if "data" in frame else "",
+        "_v": frame["variant"].astype(str) if "variant" in frame else "",
+        "_m": [_rank(m, MODEL_ORDER) for m in frame["model"]],
+        "_s": [_rank(s, SEGMENTATION_ORDER) for s in frame["segmentation"]],
+    }, index=frame.index)
+    order = sorted(frame.index, key=lambda i: (keys.at[i, "_d"], keys.at[i, "_v"],
+                                               keys.at[i, "_m"], keys.at[i, "_s"]))
+    return frame.loc[order].reset_index(drop=True)
+
+
+@dataclass
+class Results:
+    """Everything a report needs, as DataFrames (one row per record line).
+
+    ``records``: one row per cell: ``cell_id, cell_dir, sweep, cell, data,
+    variant, model, segmentation, status, reason, seconds, target_fps,
+    class_names, best_params, search_space, record`` (the last four are
+    Python objects). ``status`` repeats ``records``' status columns for the
+    cells as read from status.json. ``examples``: one row per example with
+    array-valued columns ``observed, recorded, generated, labels`` and per-file
+    ``fps, dof_names_observed, dof_names_controlled, skeleton_edges``.
+    ``bench``: rows of every ``bench/bip*.csv`` found, with a ``source`` column.
+    """
+
+    metrics: pd.DataFrame
+    status: pd.DataFrame
+    records: pd.DataFrame
+    trials: pd.DataFrame
+    confusion: pd.DataFrame
+    history: pd.DataFrame
+    class_distribution: pd.DataFrame
+    zcv: pd.DataFrame
+    examples: pd.DataFrame
+    per_class: pd.DataFrame = field(default_factory=pd.DataFrame)
+    bench: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+    @property
+    def datasets(self) -> list[str]:
+        return sorted(self.records["data"].astype(str).unique())
+
+    def configurations(self, data: str | None = None) -> pd.DataFrame:
+        """One row per configuration (``config_key_columns`` + status, reason, n_cells), thesis order."""
+        rec = self.records if data is None else self.records[self.records["data"] == data]
+        rows = []
+        for key, group in rec.groupby(config_key_columns, sort=False):
+            done = group[group["status"] == "done"]
+            reasons = sorted(set(group.loc[group["status"] != "done", "reason"].astype(str)))
+            rows.append(dict(zip(config_key_columns, key),
+                             status="done" if len(done) else "failed",
+                             reason="; ".join(r for r in reasons if r) if not len(done) else "",
+                             n_cells=len(group), cell_ids=tuple(sorted(group["cell_id"]))))
+        frame = pd.DataFrame(rows, columns=config_key_columns + ["status", "reason", "n_cells",
+                                                                 "cell_ids"])
+        return sort_configurations(frame)
+
+
+def find_cell_dirs(root: str | Path) -> list[Path]:
+    """Every folder under ``root`` (itself included) holding ``status.json``, sorted."""
+    root = Path(root)
+    return sorted({p.parent for p in root.rglob("status.json")})
+
+
+def _read_csv(path: Path, required: list[str] | None = None) -> pd.DataFrame:
+    try:
+        frame = pd.read_csv(path, keep_default_na=True)
+    except pd.errors.EmptyDataError:
+        return pd.DataFrame(columns=required or [])
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ReportError(f"{path}: not a readable CSV ({exc})") from None
+    if required:
+        missing = [c for c in required if c not in frame.columns]
+        if missing:
+            raise ReportError(f"{path}: missing column(s) {missing}; found {list(frame.columns)}")
+    return frame
+
+
+def _parse_cell_name(name: str) -> dict[str, str]:
+    """``"model=cl,segmentation=seg"`` (Hydra override_dirname) -> dict."""
+    out = {}
+    for part in name.split(","):
+        if "=" in part:
+            key, value = part.split("=", 1)
+            out[key.strip().split(".")[-1].lstrip("+")] = value.strip()
+    return out
+
+
+def _axis(record: dict, name: str) -> Any:
+    axes = record.get("axes") or {}
+    if name in axes and axes[name] is not None:
+        return axes[name]
+    cfg = record.get("config") or {}
+    value = cfg.get(name)
+    if isinstance(value, dict):
+        return value.get("name")
+    return value
+
+
+def _target_fps(record: dict) -> float:
+    cfg = record.get("config") or {}
+    data = cfg.get("data") if isinstance(cfg.get("data"), dict) else {}
+    fps = data.get("target_fps")
+    try:
+        return float(fps) if fps is not None else 5.0
+    except (TypeError, ValueError):
+        return 5.0
+
+
+def _class_names(record: dict) -> list[str] | None:
+    for key in ("class_names", "classes"):
+        names = record.get(key)
+        if isinstance(names, dict):  # e.g. {"interaction": [...], "segment": [...]}
+            names = names.get("target") or names.get("classes")
+        if isinstance(names, (list, tuple)) and names:
+            return [str(n) for n in names]
+    return None
+
+
+def _read_examples(path: Path, cell_id: str) -> list[dict]:
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"{path}: not a readable examples archive ({exc})") from None
+    if "names" not in arrays or "classes" not in arrays:
+        raise ReportError(f"{path}: missing key 'names' or 'classes'; found {sorted(arrays)}")
+    fps = float(arrays["fps"]) if "fps" in arrays else np.nan
+    common = {
+        "fps": fps,
+        "dof_names_observed": [str(s) for s in arrays.get("dof_names_observed", [])] or None,
+        "dof_names_controlled": [str(s) for s in arrays.get("dof_names_controlled", [])] or None,
+        "skeleton_edges": arrays.get("skeleton_edges"),
+    }
+    rows = []
+    for i, (name, cls) in enumerate(zip(arrays["names"], arrays["classes"])):
+        try:
+            rows.append(dict(cell_id=cell_id, index=i, name=str(name), **{"class": str(cls)},
+                             observed=arrays[f"observed_{i}"], recorded=arrays[f"recorded_{i}"],
+                             generated=arrays[f"generated_{i}"],
+                             labels=arrays.get(f"labels_{i}", np.array([], dtype=str)), **common))
+        except KeyError as exc:
+            raise ReportError(f"{path}: example {i} lacks array {exc.args[0]!r}") from None
+    return rows
+
+
+def _tag(frame: pd.DataFrame, info: dict) -> pd.DataFrame:
+    frame = frame.copy()
+    for key in ("cell_id", "sweep"):
+        frame[key] = info[key]
+    for key in ("data", "model", "segmentation"):
+        if key not in frame.columns:
+            frame[key] = info[key]
+        else:
+            frame[key] = frame[key].astype(object).where(frame[key].notna(), info[key]).astype(str)
+    frame["variant"] = ""
+    return frame
+
+
+def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return pd.DataFrame(columns=columns)
+    return pd.concat(frames, ignore_index=True, sort=False)
+
+
+def load_results(dirs: list[str | Path] | str | Path) -> Results:
+    """Read every cell under ``dirs`` (results folders, one or several sweeps).
+
+    Raises :class:`ReportError` (a ``ValueError``) naming the folder or file
+    when a folder is missing or empty, a record is of another format version,
+    or a file is malformed.
+    """
+    if isinstance(dirs, (str, Path)):
+        dirs = [dirs]
+    dirs = [Path(d) for d in dirs]
+    if not dirs:
+        raise ReportError("no results folder given")
+    cells: list[tuple[Path, Path]] = []
+    for root in dirs:
+        if not root.exists():
+            raise ReportError(f"{root}: results folder does not exist")
+        if not root.is_dir():
+            raise ReportError(f"{root}: not a folder")
+        found = find_cell_dirs(root)
+        if not found:
+            raise ReportError(f"{root}: no cell records (no status.json below it); "
+                              "run a sweep first or point regen-report at its results folder")
+        cells.extend((root, c) for c in found)
+
+    multi_root = len({r.resolve() for r in dirs}) > 1
+    infos, metrics, trials, confusion, history, dist, zcv, examples, per_class = ([] for _ in range(9))
+    for root, cell_dir in cells:
+        try:
+            status = read_status(cell_dir)
+        except RecordError as exc:
+            raise ReportError(str(exc)) from None
+        rel = cell_dir.relative_to(root).as_posix()
+        cell_id = f"{root.name}/{rel}" if multi_root else rel
+        if cell_id == ".":
+            cell_id = cell_dir.name
+        record_path = cell_dir / "record.json"
+        record = read_json(record_path) if record_path.exists() else {}
+        if not isinstance(record, dict):
+            raise ReportError(f"{record_path}: expected a JSON object")
+        parsed = _parse_cell_name(str(status.get("cell") or cell_dir.name))
+        sweep = str(status.get("sweep") or (cell_dir.parent.name if cell_dir != root else root.name))
+        info = {
+            "cell_id": cell_id, "cell_dir": str(cell_dir), "sweep": sweep,
+            "cell": str(status.get("cell") or cell_dir.name),
+            "data": str(_axis(record, "data") or parsed.get("data") or "unknown"),
+            "model": str(_axis(record, "model") or parsed.get("model") or status.get("cell")),
+            "segmentation": str(_axis(record, "segmentation") or parsed.get("segmentation") or "-"),
+            "status": str(status["status"]), "reason": str(status.get("reason") or ""),
+            "seconds": float(status.get("seconds") or 0.0),
+            "target_fps": _target_fps(record), "class_names": _class_names(record),
+            "best_params": record.get("best_params"), "search_space": record.get("search_space"),
+            "record": record,
+        }
+        if info["status"] == "done":
+            path = cell_dir / "metrics.csv"
+            if not path.exists():
+                raise ReportError(f"{path}: file is missing for a cell marked done")
+            frame = _read_csv(path, ["seed", "table", "classification", "metric", "value"])
+            frame["table"] = frame["table"].astype(str)
+            frame["value"] = pd.to_numeric(frame["value"], errors="coerce")
+            metrics.append(_tag(frame, info).assign(source=str(path)))
+            # data/model/segmentation of the metrics rows win over the folder name
+            if "data" in frame.columns and frame["data"].notna().any() and info["data"] == "unknown":
+                info["data"] = str(frame["data"].dropna().iloc[0])
+        infos.append(info)
+        for name, bucket, required in (
+                ("trials.csv", trials, ["role", "trial", "value"]),
+                ("confusion.csv", confusion, ["true", "pred", "value"]),
+                ("history.csv", history, ["role", "epoch", "split", "loss"]),
+                ("class_distribution.csv", dist, ["level", "class", "timesteps"]),
+                ("zcv_example.csv", zcv, ["t", "position", "velocity", "threshold"]),
+                ("per_class.csv", per_class, None)):
+            path = cell_dir / name
+            if path.exists() and info["status"] == "done":
+                frame = _read_csv(path, required)
+                if "seed" not in frame.columns and name in ("confusion.csv", "history.csv"):
+                    frame["seed"] = 0
+                bucket.append(_tag(frame, info))
+        path = cell_dir / "examples.npz"
+        if path.exists() and info["status"] == "done":
+            for row in _read_examples(path, cell_id):
+                row.update({k: info[k] for k in ("sweep", "data", "model", "segmentation")})
+                row["variant"] = ""
+                examples.append(row)
+
+    records = pd.DataFrame(infos)
+    records["variant"] = ""
+    metrics_frame = _concat(metrics, METRIC_COLUMNS + ["cell_id", "sweep", "variant", "source"])
+    records = _assign_variants(records, metrics_frame)
+    variants = dict(zip(records["cell_id"], records["variant"]))
+    # the axes of a cell come from its record; make every frame agree with it
+    axes = records.set_index("cell_id")[["data", "model", "segmentation"]]
+
+    def finish(frame: pd.DataFrame) -> pd.DataFrame:
+        if frame.empty:
+            return frame
+        frame = frame.copy()
+        frame["variant"] = frame["cell_id"].map(variants).fillna("")
+        for col in ("data", "model", "segmentation"):
+            frame[col] = frame["cell_id"].map(axes[col])
+        return frame
+
+    bench = _read_bench(dirs)
+    status = records[["cell_id", "sweep", "cell", "status", "reason", "seconds"]].copy()
+    return Results(
+        metrics=finish(metrics_frame),
+        status=status,
+        records=records,
+        trials=finish(_concat(trials, ["cell_id", "role", "trial", "value"])),
+        confusion=finish(_concat(confusion, ["cell_id", "seed", "true", "pred", "value"])),
+        history=finish(_concat(history, ["cell_id", "seed", "role", "epoch", "split", "loss"])),
+        class_distribution=finish(_concat(dist, ["cell_id", "level", "class", "timesteps"])),
+        zcv=finish(_concat(zcv, ["cell_id", "t", "position", "velocity", "threshold", "event"])),
+        examples=finish(pd.DataFrame(examples)) if examples else pd.DataFrame(
+            columns=["cell_id", "index", "name", "class", "observed", "recorded", "generated"]),
+        per_class=finish(_concat(per_class, ["cell_id"])),
+        bench=bench,
+    )
+
+
+def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
+    """Tell apart cells of one configuration whose seeds overlap (see module doc)."""
+    records = records.copy()
+    seeds = {cid: set(g["seed"].tolist()) for cid, g in metrics.groupby("cell_id")} \
+        if not metrics.empty else {}
+    for _, group in records.groupby(["data", "model", "segmentation"], sort=False):
+        if len(group) < 2:
+            continue
+        sets = [seeds.get(cid, set()) for cid in group["cell_id"]]
+        overlap = any(sets[i] & sets[j] for i in range(len(sets)) for j in range(i + 1, len(sets)))
+        if overlap:
+            sweeps = group["sweep"]
+            labels = sweeps if sweeps.nunique() == len(group) else group["cell_id"]
+            records.loc[group.index, "variant"] = labels.astype(str).values
+    return records
+
+
+def _read_bench(dirs: list[Path]) -> pd.DataFrame:
+    frames = []
+    for root in dirs:
+        for path in sorted(root.rglob("bip*.csv")):
+            if path.parent.name != "bench":
+                continue
+            frame = _read_csv(path)
+            if not frame.empty:
+                frames.append(frame.assign(source=str(path)))
+    return _concat(frames, ["source"])
