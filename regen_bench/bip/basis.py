@@ -63,6 +63,10 @@ class BasisModel:
         """d/dphase of the basis. ``phases``: scalar or ``(n,)`` -> ``(n, B)``."""
         raise NotImplementedError
 
+    def evaluate(self, phase: float) -> tuple[np.ndarray, np.ndarray]:
+        """Values and derivatives at one scalar phase -> ``((B,), (B,))`` (fast path of the filter)."""
+        return self.values(phase)[0], self.derivatives(phase)[0]
+
     def project(self, phases, weights) -> np.ndarray:
         """Trajectory from DOF-major weights.
 
@@ -109,6 +113,11 @@ class GaussianBasis(_CentredBasis):
         diff = _phases(phases)[:, None] - self.centers[None, :]
         return -(diff / self.scale) * np.exp(-(diff * diff) / (2.0 * self.scale))
 
+    def evaluate(self, phase: float) -> tuple[np.ndarray, np.ndarray]:
+        diff = float(phase) - self.centers
+        phi = np.exp(-(diff * diff) / (2.0 * self.scale))
+        return phi, -(diff / self.scale) * phi
+
 
 @dataclass(frozen=True)
 class SigmoidalBasis(_CentredBasis):
@@ -125,6 +134,10 @@ class SigmoidalBasis(_CentredBasis):
     def derivatives(self, phases) -> np.ndarray:
         phi = self.values(phases)
         return phi * (1.0 - phi) / self.scale
+
+    def evaluate(self, phase: float) -> tuple[np.ndarray, np.ndarray]:
+        phi = 1.0 / (1.0 + np.exp(-(float(phase) - self.centers) / self.scale))
+        return phi, phi * (1.0 - phi) / self.scale
 
 
 @dataclass(frozen=True)

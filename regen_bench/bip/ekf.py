@@ -61,7 +61,11 @@ def predict(mean: np.ndarray, cov: np.ndarray, time_delta: float = 1.0, process_
     c = np.array(cov, dtype=np.float64)
     c[0, :] += dt * c[1, :]   # G Sigma
     c[:, 0] += dt * c[:, 1]   # (G Sigma) G^T
-    c[:2, :2] += process_noise(dt, process_var)
+    q01 = process_var * dt ** 3 / 2.0
+    c[0, 0] += process_var * dt ** 4 / 4.0
+    c[0, 1] += q01
+    c[1, 0] += q01
+    c[1, 1] += process_var * dt * dt
     return m, c
 
 
@@ -88,8 +92,7 @@ def measurement_jacobian(basis: BasisModel, phase: float, weights: np.ndarray, n
     ``weights`` ``(D * B,)``.
     """
     b = basis.n_basis
-    phi = basis.values(phase)[0]
-    dphi = basis.derivatives(phase)[0]
+    phi, dphi = basis.evaluate(phase)
     w = np.asarray(weights, dtype=np.float64).reshape(n_dofs, b)
     h = np.zeros((n_dofs, 2 + n_dofs * b))
     h[:, 0] = w @ dphi
@@ -124,22 +127,34 @@ def update_reference(mean: np.ndarray, cov: np.ndarray, h: np.ndarray, y: np.nda
     return new_mean, new_cov
 
 
-def _chol_solve_t(innov: np.ndarray, rhs_t: np.ndarray) -> np.ndarray:
-    """``rhs_t @ innov^-1`` for SPD ``innov`` ``(m, m)``, ``rhs_t`` ``(r, m)`` -> ``(r, m)``."""
-    c, info = lapack.dpotrf(innov, lower=1, clean=1)
+def _chol_solve(innov: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``innov^-1 rhs`` for SPD ``innov`` ``(m, m)`` (only its lower triangle is read),
+    ``rhs`` ``(m, r)`` -> ``(m, r)``."""
+    c, info = lapack.dpotrf(innov, lower=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (potrf info={info})")
-    x, info = lapack.dpotrs(c, np.ascontiguousarray(rhs_t.T), lower=1)
+    x, info = lapack.dpotrs(c, rhs, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"potrs failed (info={info})")
-    return x.T
+    return x
 
 
-def _joseph(cov: np.ndarray, gain: np.ndarray, h: np.ndarray, noise: np.ndarray) -> np.ndarray:
-    """``(I - K H) P (I - K H)^T + K R K^T`` in ``O(r^2 m)``, symmetrised. R = diag(noise)."""
-    a = cov - gain @ (h @ cov)                        # (I - K H) P
-    out = a - (a @ h.T) @ gain.T + (gain * noise) @ gain.T
-    return 0.5 * (out + out.T)
+def _gain_and_joseph(cov: np.ndarray, h: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman gain (transposed) and Joseph-form posterior for symmetric ``cov`` ``(r, r)``,
+    ``h`` ``(m, r)``, ``R = diag(noise)`` ``(m,)``.
+
+    Returns ``(x, cov_new)`` with ``x = S^-1 H P`` ``(m, r)`` (so ``K = x^T``) and
+    ``cov_new = (I - K H) P (I - K H)^T + K R K^T`` symmetrised; ``O(r^2 m + m^3)``.
+    """
+    hp = h @ cov                                      # H P; P symmetric, so P H^T = hp^T
+    innov = hp @ h.T                                  # S = H P H^T + R
+    innov.reshape(-1)[:: innov.shape[0] + 1] += noise
+    x = _chol_solve(innov, hp)                        # S^-1 H P = K^T
+    a = cov - x.T @ hp                                # (I - K H) P
+    out = a - (a @ h.T - x.T * noise) @ x             # ... (I - K H)^T + K R K^T
+    out += out.T
+    out *= 0.5
+    return x, out
 
 
 def update_robust(mean: np.ndarray, cov: np.ndarray, h_obs: np.ndarray, y_obs: np.ndarray,
@@ -150,49 +165,42 @@ def update_robust(mean: np.ndarray, cov: np.ndarray, h_obs: np.ndarray, y_obs: n
     H, ``y_obs`` ``(m,)``, ``noise_obs`` ``(m,)``. Cholesky solve, Joseph form. Returns new
     ``(mean, cov)``.
     """
-    pht = cov @ h_obs.T                                # (S, m)
-    innov = h_obs @ pht
-    innov[np.diag_indices_from(innov)] += noise_obs
-    gain = _chol_solve_t(0.5 * (innov + innov.T), pht)
-    new_mean = mean + gain @ (y_obs - h_obs[:, 2:] @ mean[2:])
-    return new_mean, _joseph(cov, gain, h_obs, noise_obs)
+    x, new_cov = _gain_and_joseph(cov, h_obs, noise_obs)
+    new_mean = mean + x.T @ (y_obs - h_obs[:, 2:] @ mean[2:])
+    return new_mean, new_cov
 
 
 def update_factored(mean: np.ndarray, core: np.ndarray, basis: BasisModel, subspace_obs: np.ndarray,
-                    subspace: np.ndarray, observed: np.ndarray, y_obs: np.ndarray, noise_obs: np.ndarray
+                    subspace: np.ndarray, observed, y_obs: np.ndarray, noise_obs: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Robust update with ``Sigma = U C U^T``, ``U = blockdiag(I_2, V)``.
 
     Parameters
     ----------
     mean : ``(S,)`` predicted state mean (phase clipped)
-    core : ``(r, r)`` C, ``r = 2 + k``
+    core : ``(r, r)`` symmetric C, ``r = 2 + k``
     subspace_obs : ``(m, k, B)`` V's rows of the observed DOFs, ``V[d B + j, :]`` at ``[i, :, j]``
     subspace : ``(D * B, k)`` V
-    observed : ``(m,)`` int indices of the observed DOFs
+    observed : ``(m,)`` int indices of the observed DOFs, or an equivalent ``slice``
     y_obs, noise_obs : ``(m,)``
 
-    Returns new ``(mean, core)``. Same numbers as :func:`update_robust` on ``U C U^T``.
+    Returns new ``(mean, core)``. Same numbers as :func:`update_robust` on ``U C U^T``: the
+    full gain is ``U K~`` and ``(I - U K~ H) U = U (I - K~ H U)``, so the Joseph form maps to C.
     """
     b = basis.n_basis
-    m = observed.shape[0]
-    phase = mean[0]
-    phi = basis.values(phase)[0]
-    dphi = basis.derivatives(phase)[0]
+    m = subspace_obs.shape[0]
+    phi, dphi = basis.evaluate(mean[0])
     w_obs = mean[2:].reshape(-1, b)[observed]          # (m, B)
     ht = np.empty((m, core.shape[0]))                  # H U, (m, r)
     ht[:, 0] = w_obs @ dphi
     ht[:, 1] = 0.0
     ht[:, 2:] = subspace_obs @ phi
-    pht = core @ ht.T                                  # (r, m)
-    innov = ht @ pht
-    innov[np.diag_indices_from(innov)] += noise_obs
-    gain = _chol_solve_t(0.5 * (innov + innov.T), pht)  # K~ (r, m); the full gain is U K~
-    dx = gain @ (y_obs - w_obs @ phi)
+    x, new_core = _gain_and_joseph(core, ht, noise_obs)
+    dx = (y_obs - w_obs @ phi) @ x                     # K~ (y - h(mu)), (r,)
     new_mean = np.array(mean, dtype=np.float64)
     new_mean[:2] += dx[:2]
     new_mean[2:] += subspace @ dx[2:]
-    return new_mean, _joseph(core, gain, ht, noise_obs)
+    return new_mean, new_core
 
 
 def weight_subspace(weights: np.ndarray, rtol: float | None = None) -> tuple[np.ndarray, np.ndarray]:

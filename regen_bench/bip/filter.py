@@ -12,6 +12,7 @@ Implementations (``impl``):
 from __future__ import annotations
 
 import logging
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -92,6 +93,10 @@ class BipFilter:
         self.cov_regularization = float(cov_regularization)
         self.cyclic = primitive.cyclic if cyclic is None else bool(cyclic)
         self._n_dofs, self._b = d, primitive.n_basis
+        # a contiguous run of observed DOFs is indexed by a slice (a view, no gather)
+        m = obs.size
+        contiguous = bool(np.all(obs == np.arange(obs[0], obs[0] + m)))
+        self._obs_index = slice(int(obs[0]), int(obs[0]) + m) if contiguous else obs
         self._active = np.zeros(d, dtype=bool)
         self._active[obs] = True
         noise = np.asarray(primitive.noise, dtype=np.float64) * float(noise_scale)
@@ -170,7 +175,7 @@ class BipFilter:
     def _observation(self, y) -> np.ndarray:
         y = np.asarray(y, dtype=np.float64).reshape(-1)
         if y.shape[0] == self._n_dofs:
-            return y[self.observed_dofs]
+            return y[self._obs_index]
         if y.shape[0] != self.observed_dofs.shape[0]:
             raise ValueError(f"observation: expected shape ({self.observed_dofs.shape[0]},) or "
                              f"({self._n_dofs},), found {y.shape}")
@@ -186,11 +191,11 @@ class BipFilter:
         y_obs = self._observation(observation)
         basis, d = self.primitive.basis, self._n_dofs
         mean, cov = ekf.predict(self._mean, self._cov, self.time_delta, self.process_var)
-        mean = ekf.clip_phase(mean)
+        mean[0] = min(max(mean[0], 0.0), 1.0)        # predicted phase clipped (fresh array)
         self._predicted = mean
         if self.impl == "factored":
             mean, cov = ekf.update_factored(mean, cov, basis, self._subspace_obs, self._subspace,
-                                            self.observed_dofs, y_obs, self._noise_obs)
+                                            self._obs_index, y_obs, self._noise_obs)
         else:
             h = ekf.measurement_jacobian(basis, mean[0], mean[2:], d)
             if self.mode == "reference":
@@ -199,10 +204,10 @@ class BipFilter:
                 mean, cov = ekf.update_reference(mean, cov, h, y, self._noise_full, self._active)
             else:
                 mean, cov = ekf.update_robust(mean, cov, h[self.observed_dofs], y_obs, self._noise_obs)
-        if self.cyclic:
-            mean = ekf.wrap_phase(mean)
+        if self.cyclic and mean[0] >= 1.0:          # roll over (update output is a fresh array)
+            mean[0] -= 1.0
         mean[0] = min(max(mean[0], 0.0), 1.0)
-        if not (np.isfinite(mean[0]) and np.isfinite(mean[1])):
+        if not (math.isfinite(mean[0]) and math.isfinite(mean[1])):
             raise FloatingPointError("BIP filter diverged: non-finite phase")
         self._mean, self._cov = mean, cov
         self.n_steps += 1
@@ -227,11 +232,12 @@ class BipFilter:
         if n < 1:
             raise ValueError(f"n_samples: expected a positive integer, found {n_samples!r}")
         target = min(max(self._mean[0] + float(phase_lookahead), 0.0), 1.0)
-        domain = np.linspace(target, 1.0, n)
         w = self._mean[2:].reshape(self._n_dofs, self._b)
         if dofs is not None:
             w = w[np.asarray(dofs)]
-        return self.primitive.basis.values(domain) @ w.T
+        if n == 1:
+            return (w @ self.primitive.basis.evaluate(target)[0])[None, :]
+        return self.primitive.basis.values(np.linspace(target, 1.0, n)) @ w.T
 
     def generation_domain(self, n_samples: int = 1, phase_lookahead: float = 0.0) -> np.ndarray:
         """Phases of :meth:`generate` -> ``(n_samples,)``."""
@@ -244,4 +250,4 @@ class BipFilter:
         w = self._mean[2:].reshape(self._n_dofs, self._b)
         if dofs is not None:
             w = w[np.asarray(dofs)]
-        return w @ self.primitive.basis.values(self._mean[0])[0]
+        return w @ self.primitive.basis.evaluate(self._mean[0])[0]
