@@ -38,6 +38,8 @@ def test_second_call_reuses_and_different_key_computes(tmp_path):
     second = cache.get_or_compute("rwae", k1, compute)
     assert second.reused and second.path == first.path and compute.calls == 1
     assert second.meta == first.meta
+    assert second.to_record()["reused"] is True
+    assert second.to_record()["compute_seconds"] == first.meta["seconds"]
     assert cache.lookup("rwae", k1) == first.path
     assert cache.lookup("rwae", k2) is None
     other = cache.get_or_compute("rwae", k2, compute)

@@ -1,9 +1,13 @@
 """Content-addressed stage cache: compute each distinct stage once, reuse it
 across grid cells, processes and machines sharing a filesystem.
 
->>> key = stage_key("rwae", "1", {"hidden": 32, "lr": 1e-3}, fingerprint=fp, seed=0)
->>> hit = StageCache(root).get_or_compute("rwae", key, lambda d: train_into(d))
->>> hit.path, hit.reused
+Typical use in a stage (``train_into`` writes files into the directory)::
+
+    key = stage_key("rwae", "1", {"hidden": 32, "lr": 1e-3},
+                    inputs={"data": prep.key}, fingerprint=fp, seed=seed)
+    hit = cache.get_or_compute("rwae", key, train_into)
+    state = load_torch_state(hit.path / "model.pt")
+    record["stages"]["rwae"] = hit.to_record()
 
 ``keys`` builds the keys, ``store`` publishes artifacts atomically under an
 inter-process lock, ``io`` writes and reads artifact files without pickle.

@@ -83,6 +83,12 @@ class CacheHit:
         """The dict the computation returned (empty if it returned None)."""
         return self.meta.get("result") or {}
 
+    def to_record(self) -> dict[str, Any]:
+        """A small JSON-able summary for a cell record's ``stages`` entry."""
+        return {"key": self.key, "reused": self.reused,
+                "seconds": self.seconds,
+                "compute_seconds": float(self.meta.get("seconds", 0.0))}
+
 
 def _parse_tmp_key(name: str) -> str | None:
     """Key of a ``.tmp-<key>-<pid>-<rand>`` directory name, else None."""
