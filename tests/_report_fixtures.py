@@ -34,13 +34,13 @@ _TEMPLATE = np.array([
 
 SEARCH_SPACE = {
     "latent_dim": {"type": "int", "low": 5, "high": 20},
-    "lambda": {"type": "float", "low": 0.0, "high": 10.0},
+    "lam": {"type": "float", "low": 0.0, "high": 10.0},
     "lr": {"type": "float", "low": 1e-4, "high": 1e-1, "log": True},
     "dropout": {"type": "float", "low": 0.0, "high": 0.75},
 }
 ROLES = {"mtl_rwae": ("mtl",), "rwae_cl": ("rwae", "classifier"), "cl": ("classifier",)}
-ROLE_PARAMS = {"mtl": ("latent_dim", "lambda", "lr", "dropout"),
-               "rwae": ("latent_dim", "lambda", "lr", "dropout"),
+ROLE_PARAMS = {"mtl": ("latent_dim", "lam", "lr", "dropout"),
+               "rwae": ("latent_dim", "lam", "lr", "dropout"),
                "classifier": ("lr", "dropout")}
 
 
@@ -213,9 +213,9 @@ def _record(sweep, cell, data, model, segmentation, seeds, classes, best) -> dic
                    "tuning": {"n_trials": 5, "n_folds": 3, "search_space": SEARCH_SPACE},
                    "seed": 0},
         "seeds": list(seeds),
-        "best_params": best if best else None,
-        "search_space": {role: {p: SEARCH_SPACE[p] for p in ROLE_PARAMS[role]} for role in best}
-        if best else SEARCH_SPACE,
+        # one role: flat {param: value}; several roles: {role: {param: value}}
+        "best_params": (next(iter(best.values())) if len(best) == 1 else best) if best else None,
+        "search_space": SEARCH_SPACE,
         "dataset": {"name": data, "n_recordings": 40, "fingerprint": "0123456789abcdef"},
         "class_names": list(classes),
         "stages": {"segment": {"status": "computed", "key": "abc"}},
