@@ -1,0 +1,134 @@
+"""Save and load a cell's trained pipeline without pickles (JSON + npz + torch state)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from regen_bench.pipeline.gating import GateConfig
+from regen_bench.pipeline.library import BipConfig, PrimitiveLibrary
+
+__all__ = ["save_library", "load_library", "save_pipeline", "load_pipeline"]
+
+
+def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observed: int,
+                 config: BipConfig, library: PrimitiveLibrary) -> None:
+    """Store a library as its demonstrations + chosen bases; loading refits (cheap, exact)."""
+    from regen_bench.cache import save_arrays, save_json
+
+    directory = Path(directory)
+    arrays = {}
+    for k, d in enumerate(demos):
+        for i, demo in enumerate(d):
+            arrays[f"c{k}_d{i}"] = np.asarray(demo, dtype=np.float64)
+    save_arrays(directory / "demos.npz", **arrays)
+    save_json(directory / "library.json", {
+        "class_names": list(class_names), "cyclic": [bool(c) for c in cyclic],
+        "n_observed": int(n_observed), "n_demos": [len(d) for d in demos],
+        "offsets": [[list(map(float, o)) for o in off] for off in offsets],
+        "basis": [None if b is None else list(b) for b in _basis_specs(library)],
+        "basis_choice": list(library.basis_choice),
+        "config": {"mode": config.mode, "criterion": config.criterion,
+                   "candidates": [list(c) for c in config.candidates],
+                   "process_var": config.process_var, "noise_scale": config.noise_scale,
+                   "controlled_noise": config.controlled_noise},
+        "selection": library.selection,
+    })
+
+
+def _basis_specs(library: PrimitiveLibrary):
+    out = []
+    for p in library.primitives:
+        if p is None:
+            out.append(None)
+            continue
+        b = p.basis
+        kind = type(b).__name__.replace("Basis", "").lower()
+        out.append([kind, int(b.degree), None if getattr(b, "scale", None) is None else float(b.scale)])
+    return out
+
+
+def load_library(directory: Path) -> PrimitiveLibrary:
+    """Rebuild a library saved by :func:`save_library` (same numbers as when saved)."""
+    from regen_bench.bip import fit_primitive, make_basis
+    from regen_bench.cache import load_arrays, load_json
+
+    directory = Path(directory)
+    meta = load_json(directory / "library.json")
+    arrays = load_arrays(directory / "demos.npz")
+    c = meta["config"]
+    config = BipConfig(mode=c["mode"], criterion=c["criterion"],
+                       candidates=tuple(tuple(x) for x in c["candidates"]), process_var=c["process_var"],
+                       noise_scale=c["noise_scale"], controlled_noise=c["controlled_noise"])
+    prims = []
+    n_dofs = None
+    for k, spec in enumerate(meta["basis"]):
+        if spec is None:
+            prims.append(None)
+            continue
+        demos = [arrays[f"c{k}_d{i}"] for i in range(meta["n_demos"][k])]
+        n_dofs = demos[0].shape[1]
+        kind, deg, scale = spec
+        basis = make_basis(kind, degree=deg, scale=scale) if scale is not None else make_basis(kind, degree=deg)
+        prims.append(fit_primitive(demos, basis, phase_offsets=[tuple(o) for o in meta["offsets"][k]],
+                                   cyclic=bool(meta["cyclic"][k])))
+    return PrimitiveLibrary(primitives=tuple(prims), class_names=tuple(meta["class_names"]),
+                            cyclic=tuple(meta["cyclic"]), n_observed=int(meta["n_observed"]),
+                            n_controlled=int(n_dofs - meta["n_observed"]), config=config,
+                            basis_choice=tuple(meta["basis_choice"]), n_demos=tuple(meta["n_demos"]),
+                            selection=meta.get("selection", []))
+
+
+def save_pipeline(directory: Path, *, kind: str, library_dir: Path, nets: dict, observed_norm,
+                  controlled_norm, gate: GateConfig) -> Path:
+    """Write ``directory/manifest.json`` + copies of the nets and the library."""
+    import shutil
+
+    from regen_bench.cache import save_json
+    from regen_bench.nets import save_model
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    lib = directory / "library"
+    if lib.exists():
+        shutil.rmtree(lib)
+    shutil.copytree(library_dir, lib)
+    for role, net in nets.items():
+        save_model(net, directory / f"{role}.pt")
+    save_json(directory / "manifest.json", {
+        "kind": kind, "nets": sorted(nets),
+        "observed_norm": observed_norm.to_dict(), "controlled_norm": controlled_norm.to_dict(),
+        "gate": {"y_threshold": gate.y_threshold, "delta_threshold": gate.delta_threshold},
+    })
+    return directory
+
+
+def load_pipeline(path: str | Path, seed_index: int = 0):
+    """A :class:`ReGenPipeline` from a ``pipeline`` folder, or a job dir holding ``pipeline/seed<i>``."""
+    from regen_bench.data import Normalizer
+    from regen_bench.nets import load_model
+    from regen_bench.pipeline.regen import MtlPerception, RawPerception, ReGenPipeline, SeparatePerception
+
+    path = Path(path)
+    if not (path / "manifest.json").is_file():
+        cand = path / "pipeline" / f"seed{seed_index}"
+        if not (cand / "manifest.json").is_file():
+            raise ValueError(f"{path}: no pipeline manifest.json here nor in pipeline/seed{seed_index}/; "
+                             "pass a finished cell's job directory")
+        path = cand
+    meta = json.loads((path / "manifest.json").read_text())
+    nets = {role: load_model(path / f"{role}.pt") for role in meta["nets"]}
+    kind = meta["kind"]
+    if kind == "mtl_rwae":
+        perception = MtlPerception(nets["rwae"])
+    elif kind == "rwae_cl":
+        perception = SeparatePerception(nets["rwae"], nets["classifier"])
+    elif kind == "cl":
+        perception = RawPerception(nets["classifier"])
+    else:
+        raise ValueError(f"{path / 'manifest.json'}: unknown model kind {kind!r}")
+    return ReGenPipeline(perception, load_library(path / "library"), GateConfig(**meta["gate"]),
+                         Normalizer.from_dict(meta["observed_norm"]),
+                         Normalizer.from_dict(meta["controlled_norm"]))

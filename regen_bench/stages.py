@@ -1,0 +1,246 @@
+"""A cell's work as cached stages with declared inputs (no Hydra here).
+
+Stages and what their keys read:
+
+- ``rwae``: the plain RWAE search + refit (RWAE + CL). Reads the data
+  fingerprint, split arguments, search space, profile, seed — NOT the
+  segmentation, so Seg/SegW/NoSeg share one model (thesis Table 4.3 caption).
+- ``mtl``: the MTL RWAE search + refit; reads the segmentation setting too.
+- ``classifier``: the separate classifier search + refit; shared by
+  RWAE + CL and CL-only cells with the same segmentation.
+- ``library``: the BIP library, keyed by the representation (``raw`` or the
+  network stage key + refit seed), the segment level (Seg and SegW have the
+  same segments) and the BIP config.
+- ``optimal``: pipeline metrics under optimal classification, which read only
+  the library, gate and test data (so CL Seg and CL SegW share them).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from regen_bench.cache import StageCache, load_json, save_json, stage_key
+
+__all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
+           "STAGE_VERSIONS"]
+
+log = logging.getLogger(__name__)
+
+STAGE_VERSIONS = {"rwae": "1", "mtl": "1", "classifier": "1", "library": "1", "optimal": "1"}
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """Everything a cell reads, as plain values."""
+
+    data: dict
+    setting: str
+    zcv_threshold: float | None
+    segment_source: str
+    model_name: str
+    model_kind: str
+    hidden: int
+    bip: dict
+    gate: dict
+    space: dict
+    epochs: int
+    batch_size: int
+    n_trials: int
+    n_folds: int
+    test_fraction: float
+    refit_seeds: int
+    patience: int | None
+    max_recordings: int | None
+    seed: int
+    device: str
+    cache: bool
+    storage: str | None
+    sweeps: str
+    results: str
+    sweep_name: str
+    segmentation_name: str
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def cell(self) -> str:
+        return f"{self.model_name}-{self.segmentation_name}"
+
+    @property
+    def level(self) -> str:
+        return "interaction" if self.setting == "noseg" else "segment"
+
+
+def derive_seed(seed: int, *parts) -> int:
+    """A 31-bit seed derived from the run seed and labels (cell, trial, fold...)."""
+    words = [int(seed)] + [int.from_bytes(str(p).encode()[:8].ljust(8, b"\0"), "little") % (2**32)
+                           for p in parts]
+    return int(np.random.SeedSequence(words).generate_state(1)[0] % (2**31 - 1))
+
+
+def sequences_for(prep, idx, both_agents: bool):
+    """Per-recording normalised sequences and targets for training.
+
+    both_agents: the shared encoder is trained on the observed AND the
+    controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
+    Returns (list of ``(T_i, D)``, list of ``(T_i,)``).
+    """
+    xs, ys = [], []
+    for i in idx:
+        xs.append(prep.observed[i])
+        ys.append(prep.targets[i])
+        if both_agents:
+            xs.append(prep.controlled[i])
+            ys.append(prep.targets[i])
+    return xs, ys
+
+
+def _search_config(spec: CellSpec, role: str) -> dict:
+    cfg = {"space": spec.space, "epochs": spec.epochs, "batch_size": spec.batch_size,
+           "n_trials": spec.n_trials, "n_folds": spec.n_folds, "refit_seeds": spec.refit_seeds,
+           "patience": spec.patience, "hidden": spec.hidden, "role": role,
+           "device": "cpu" if spec.device == "cpu" else "accel"}
+    if role != "rwae":
+        cfg["setting"] = spec.setting
+    return cfg
+
+
+def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) -> str:
+    """Stage key of a network search; the plain RWAE does not read the segmentation."""
+    fp = data_key if role == "rwae" else prep_fingerprint
+    return stage_key(role, STAGE_VERSIONS[role], _search_config(spec, role), fingerprint=fp,
+                     seed=spec.seed)
+
+
+def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
+                     storage) -> tuple[Any, str]:
+    """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key)."""
+    from regen_bench.nets import (NetParams, SequenceSet, TrainConfig, load_model, save_model,
+                                  train_classifier, train_rwae)
+    from regen_bench.tuning import parse_space, run_study
+
+    key = search_key(spec, role, data_key, prep.fingerprint)
+    space = parse_space(spec.space)
+    n_classes = len(prep.class_names)
+    weights = np.asarray(prep.class_weights, dtype=np.float64)
+    both = role in ("rwae", "mtl")
+
+    def fit(params: dict, train_idx, val_idx, seed: int, desc: str):
+        xs, ys = sequences_for(prep, train_idx, both)
+        train = SequenceSet.from_sequences(xs, ys)
+        val = None
+        if val_idx is not None:
+            vx, vy = sequences_for(prep, val_idx, both)
+            val = SequenceSet.from_sequences(vx, vy)
+        np_ = NetParams(latent_dim=int(params.get("latent_dim", 16)), lam=float(params.get("lam", 1.0)),
+                        lr=float(params["lr"]), dropout=float(params["dropout"]), hidden=spec.hidden)
+        tc = TrainConfig(epochs=spec.epochs, batch_size=spec.batch_size, patience=spec.patience,
+                         seed=seed, device=spec.device, progress=False, desc=desc)
+        if role == "rwae":
+            return train_rwae(train, val, np_, tc, n_classes=0)
+        if role == "mtl":
+            return train_rwae(train, val, np_, tc, n_classes=n_classes, class_weights=weights)
+        return train_classifier(train, val, np_, tc, n_classes=n_classes, class_weights=weights)
+
+    def compute(directory: Path):
+        t0 = time.perf_counter()
+
+        def objective(params, trial_index):
+            scores = []
+            for f, (tr, va) in enumerate(prep.folds):
+                res = fit(params, tr, va, derive_seed(spec.seed, role, "trial", trial_index, "fold", f),
+                          f"{role} trial {trial_index} fold {f}")
+                if res.status != "done":
+                    return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
+                scores.append(float(res.best_val_loss))
+                log.info("%s trial %d fold %d: val loss %.5f", role, trial_index, f, res.best_val_loss)
+            return {"value": float(np.mean(scores)), "folds": scores}
+
+        study = run_study(storage, key, space, spec.n_trials, spec.seed, objective)
+        trials = []
+        for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+            if "trial_index" not in t.user_attrs or t.user_attrs.get("yielded"):
+                continue
+            if t.state.name not in ("COMPLETE", "FAIL") or (t.state.name == "FAIL"
+                                                              and not t.user_attrs.get("failed_run")):
+                continue
+            trials.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "state": t.state.name,
+                           "value": t.value, "reason": t.user_attrs.get("reason", ""),
+                           "params": t.user_attrs.get("params_json", {}),
+                           "folds": [t.user_attrs[f"fold_{i}"] for i in range(spec.n_folds)
+                                     if f"fold_{i}" in t.user_attrs]})
+        done = [t for t in trials if t["state"] == "COMPLETE"]
+        if not done:
+            reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
+            raise RuntimeError(f"{role} search: every trial failed ({reasons})")
+        best = min(done, key=lambda t: (t["value"], t["trial"]))
+        histories = []
+        for s in range(spec.refit_seeds):
+            res = fit(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
+                      f"{role} refit {s}")
+            if res.status != "done":
+                raise RuntimeError(f"{role} refit seed {s} failed: {res.reason}")
+            save_model(res.model, directory / f"model_s{s}.pt")
+            for h in res.history:
+                histories.append({"seed": s, "role": role, **h})
+        save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories})
+        return {"best_params": best["params"], "best_value": best["value"],
+                "seconds": time.perf_counter() - t0}
+
+    hit = cache.get_or_compute(role, key, compute)
+    return hit, key
+
+
+def load_search(hit):
+    """(models per refit seed, search.json dict) of a search stage artifact."""
+    from regen_bench.nets import load_model
+
+    meta = load_json(Path(hit.path) / "search.json")
+    models = []
+    s = 0
+    while (Path(hit.path) / f"model_s{s}.pt").is_file():
+        models.append(load_model(Path(hit.path) / f"model_s{s}.pt"))
+        s += 1
+    return models, meta
+
+
+def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
+    cfg = {"representation": representation, "level": spec.level, "bip": spec.bip,
+           "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
+    return stage_key("library", STAGE_VERSIONS["library"], cfg, fingerprint=data_key, seed=spec.seed)
+
+
+def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: str, data_key: str,
+                      observed_rep, controlled_rep):
+    """Fit the per-class BIP library on the training split; returns (CacheHit, key)."""
+    from regen_bench.pipeline import BipConfig, build_library, collect_demos
+    from regen_bench.pipeline.artifacts import save_library
+
+    key = library_key(spec, representation, data_key)
+    bcfg = bip_config(spec)
+
+    def compute(directory: Path):
+        demos, offsets = collect_demos(prep.segments, observed_rep, controlled_rep, prep.train_idx,
+                                       len(prep.class_names))
+        lib = build_library(demos, offsets, prep.class_names, prep.class_cyclic,
+                            observed_rep[0].shape[1], bcfg)
+        save_library(directory, demos, offsets, prep.class_names, prep.class_cyclic,
+                     observed_rep[0].shape[1], bcfg, lib)
+        return {"basis": list(lib.basis_choice), "n_demos": list(lib.n_demos)}
+
+    return cache.get_or_compute("library", key, compute), key
+
+
+def bip_config(spec: CellSpec):
+    from regen_bench.pipeline import BipConfig
+
+    b = spec.bip
+    return BipConfig(mode=str(b["mode"]), criterion=str(b["criterion"]),
+                     candidates=tuple(tuple(c) for c in b["candidates"]),
+                     process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
+                     controlled_noise=float(b["controlled_noise"]))

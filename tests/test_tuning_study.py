@@ -1,0 +1,90 @@
+"""Resume-safe, reproducible random search (thesis Appendix A, Table A.1)."""
+
+import numpy as np
+
+from regen_bench.tuning import completed_trials, open_storage, parse_space, run_study, sample_params
+
+SPACE = parse_space({"latent_dim": {"low": 5, "high": 20, "type": "int"},
+                     "lam": {"low": 0.0, "high": 10.0},
+                     "lr": {"low": 1e-4, "high": 1e-1, "log": True},
+                     "dropout": {"low": 0.0, "high": 0.75}})
+
+
+def test_params_depend_only_on_seed_and_index_and_stay_in_domain():
+    a = [sample_params(SPACE, 3, i) for i in range(50)]
+    b = [sample_params(SPACE, 3, i) for i in range(50)]
+    assert a == b
+    assert sample_params(SPACE, 4, 0) != a[0]
+    for p in a:
+        assert 5 <= p["latent_dim"] <= 20 and isinstance(p["latent_dim"], int)
+        assert 0 <= p["lam"] <= 10 and 1e-4 <= p["lr"] <= 1e-1 and 0 <= p["dropout"] <= 0.75
+    # log-uniform: about half the draws below the geometric midpoint 1e-2.5
+    lrs = np.array([sample_params(SPACE, 0, i)["lr"] for i in range(400)])
+    assert 0.4 < np.mean(lrs < 10 ** -2.5) < 0.6
+
+
+def test_rerun_adds_no_trials_and_keeps_fold_scores(tmp_path):
+    storage = open_storage(None, tmp_path / "journal.log")
+    calls = []
+
+    def objective(params, idx):
+        calls.append(idx)
+        return {"value": params["lam"], "folds": [params["lam"]] * 3}
+
+    run_study(storage, "s", SPACE, 4, seed=0, objective=objective)
+    study = run_study(storage, "s", SPACE, 4, seed=0, objective=objective)
+    assert calls == [0, 1, 2, 3]
+    done = completed_trials(study)
+    assert sorted(done) == [0, 1, 2, 3]
+    for idx, t in done.items():
+        assert t.params == sample_params(SPACE, 0, idx)
+        assert [t.user_attrs[f"fold_{i}"] for i in range(3)] == [t.value] * 3
+
+
+def test_failed_trial_is_recorded_not_rerun(tmp_path):
+    storage = open_storage(None, tmp_path / "journal.log")
+    calls = []
+
+    def objective(params, idx):
+        calls.append(idx)
+        return {"value": None, "reason": "loss diverged"} if idx == 1 else {"value": 1.0, "folds": [1.0]}
+
+    run_study(storage, "s", SPACE, 3, seed=0, objective=objective)
+    study = run_study(storage, "s", SPACE, 3, seed=0, objective=objective)
+    assert calls == [0, 1, 2]
+    t1 = completed_trials(study)[1]
+    assert t1.state.name == "FAIL" and t1.user_attrs["reason"] == "loss diverged"
+
+
+def test_interrupted_trial_is_rerun_once(tmp_path):
+    storage = open_storage(None, tmp_path / "journal.log")
+
+    class Boom(Exception):
+        pass
+
+    def dying(params, idx):
+        if idx == 1:
+            raise Boom  # the worker dies mid-trial
+        return {"value": float(idx), "folds": [float(idx)]}
+
+    try:
+        run_study(storage, "s", SPACE, 3, seed=0, objective=dying)
+    except Boom:
+        pass
+    # the trial left RUNNING belongs to this (live) pid: simulate a dead worker
+    import optuna
+
+    study = optuna.load_study(study_name="s", storage=storage)
+    running = [t for t in study.get_trials() if t.state.name == "RUNNING"]
+    assert len(running) == 1
+    study._storage.set_trial_user_attr(running[0]._trial_id, "pid", 2 ** 22 + 12345)
+    calls = []
+
+    def fine(params, idx):
+        calls.append(idx)
+        return {"value": float(idx), "folds": [float(idx)]}
+
+    study = run_study(storage, "s", SPACE, 3, seed=0, objective=fine)
+    assert calls == [1, 2]
+    assert sorted(completed_trials(study)) == [0, 1, 2]
+    assert completed_trials(study)[1].params == sample_params(SPACE, 0, 1)
