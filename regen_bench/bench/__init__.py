@@ -1,0 +1,1 @@
+"""Benchmarks: ``python -m regen_bench.bench <bip|train|pipeline> [--json] [...]``."""
