@@ -1,0 +1,159 @@
+"""End to end: the smoke ablation sweep, the thesis table identities, resume after kill -9, the report.
+
+One uninterrupted smoke sweep (module fixture) is the reference; a second
+sweep on a two-cell grid is SIGKILLed mid-way and rerun with the same
+command, and its records must equal the reference's.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TIMING = ("bip_time_mean_s", "bip_time_p50_s", "bip_time_p99_s", "step_time_mean_s", "step_time_p50_s",
+          "step_time_p99_s", "realtime_margin")
+
+
+def _sweep_cmd(tmp, *extra):
+    return [sys.executable, "-m", "regen_bench", "+sweep=ablation", "profile=smoke",
+            f"paths.results={tmp}/results", f"paths.sweeps={tmp}/sweeps", *extra]
+
+
+def _env():
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("smoke")
+    t0 = time.perf_counter()
+    proc = subprocess.run(_sweep_cmd(tmp), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return tmp, time.perf_counter() - t0
+
+
+def _cells(results: Path):
+    return {p.parent.name: p.parent for p in results.glob("*/*/status.json")}
+
+
+def _metrics(cell_dir: Path) -> pd.DataFrame:
+    return pd.read_csv(cell_dir / "metrics.csv")
+
+
+def _value(frame, table, mode, metric):
+    v = frame[(frame.table == table) & (frame.classification == mode) & (frame.metric == metric)]["value"]
+    assert len(v) >= 1, (table, mode, metric)
+    return v.tolist()
+
+
+def test_smoke_sweep_writes_nine_complete_records(smoke):
+    tmp, seconds = smoke
+    cells = _cells(tmp / "results")
+    expected = {f"{m}-{s}" for m in ("mtl_rwae", "rwae_cl", "cl") for s in ("seg", "segw", "noseg")}
+    assert set(cells) == expected
+    for name, d in cells.items():
+        status = json.loads((d / "status.json").read_text())
+        assert status["status"] == "done", (name, status["reason"])
+        for f in ("record.json", "metrics.csv", "trials.csv", "confusion.csv", "history.csv",
+                  "class_distribution.csv", "zcv_example.csv", "examples.npz", "per_class.csv"):
+            assert (d / f).stat().st_size > 0, (name, f)
+        m = _metrics(d)
+        assert set(m.classification[m.table == "4.4"]) == {"optimal", "nn"}
+        rec = json.loads((d / "record.json").read_text())
+        assert rec["environment"]["versions"]["torch"].startswith("2.13")
+        assert rec["dataset"]["fingerprint"]
+    assert not list((tmp / "results").glob("*/.tmp-*")), "no half-written records"
+
+
+def test_thesis_identities_hold_through_shared_stages(smoke):
+    tmp, _ = smoke
+    cells = _cells(tmp / "results")
+    # Table 4.3: the RWAE of RWAE + CL is one model for Seg, SegW and NoSeg
+    mses = [_value(_metrics(cells[f"rwae_cl-{s}"]), "4.3", "nn", "mse") for s in ("seg", "segw", "noseg")]
+    assert mses[0] == mses[1] == mses[2]
+    # Table 4.3 caption: CL-only uses the same classifier as RWAE + CL
+    for s in ("seg", "segw", "noseg"):
+        for metric in ("cel", "accuracy"):
+            assert _value(_metrics(cells[f"rwae_cl-{s}"]), "4.3", "nn", metric) == \
+                _value(_metrics(cells[f"cl-{s}"]), "4.3", "nn", metric)
+    # Table 4.4: CL Seg and CL SegW share one raw-joint library -> identical optimal-classification rows
+    a, b = _metrics(cells["cl-seg"]), _metrics(cells["cl-segw"])
+    for metric in ("bip_mse", "bip_time_mean_s", "coverage", "bip_rmse_cm"):
+        assert _value(a, "4.4", "optimal", metric) == _value(b, "4.4", "optimal", metric)
+    # and the records say which stages were reused
+    rec = json.loads((cells["rwae_cl-noseg"] / "record.json").read_text())
+    assert any(st["stage"] == "rwae" for st in rec["stages"])
+    reused = sum(st["reused"] for c in cells.values()
+                 for st in json.loads((c / "record.json").read_text())["stages"])
+    assert reused >= 4
+
+
+def test_rerun_skips_finished_cells(smoke):
+    tmp, first = smoke
+    before = {n: (d / "metrics.csv").read_bytes() for n, d in _cells(tmp / "results").items()}
+    t0 = time.perf_counter()
+    proc = subprocess.run(_sweep_cmd(tmp), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "already done" in proc.stderr + proc.stdout
+    after = {n: (d / "metrics.csv").read_bytes() for n, d in _cells(tmp / "results").items()}
+    assert before == after
+
+
+def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path):
+    ref_tmp, _ = smoke
+    grid = ["hydra.sweeper.params.segmentation=seg", "hydra.sweeper.params.model=mtl_rwae,cl"]
+    cmd = _sweep_cmd(tmp_path, *grid)
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    journal = tmp_path / "sweeps" / "optuna" / "journal.log"
+    deadline = time.time() + 300
+    # kill -9 once the first trial has been recorded, i.e. in the middle of the search
+    while time.time() < deadline and proc.poll() is None:
+        if journal.exists() and journal.read_text(errors="ignore").count('"state": 1') >= 1:
+            break
+        time.sleep(0.05)
+    killed = proc.poll() is None
+    if killed:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    resumed = subprocess.run(cmd, cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    cells = _cells(tmp_path / "results")
+    ref = _cells(ref_tmp / "results")
+    assert set(cells) == {"mtl_rwae-seg", "cl-seg"}
+    for name, d in cells.items():
+        a, b = _metrics(d), _metrics(ref[name])
+        a, b = (f[~f.metric.isin(TIMING)].reset_index(drop=True) for f in (a, b))
+        pd.testing.assert_frame_equal(a, b)
+        trials = pd.read_csv(d / "trials.csv")
+        assert not trials.duplicated(["role", "trial"]).any(), "an interrupted trial ran twice"
+        pd.testing.assert_frame_equal(trials.drop(columns=["cell"]),
+                                      pd.read_csv(ref[name] / "trials.csv").drop(columns=["cell"]))
+
+
+def test_report_from_the_smoke_sweep(smoke, tmp_path):
+    tmp, _ = smoke
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, "-m", "regen_bench.reporting.cli", str(tmp / "results"),
+                           "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (out / "index.md").stat().st_size > 0 and (out / "index.html").stat().st_size > 0
+    tables = sorted(out.rglob("*.csv"))
+    assert tables
+    for f in out.rglob("*"):
+        if f.is_file():
+            assert f.stat().st_size > 0, f
+    t43 = [f for f in tables if "4_3" in f.name or "4.3" in f.name]
+    assert t43, [f.name for f in tables]
+    text = t43[0].read_text()
+    for cell in ("mtl_rwae", "rwae_cl", "cl"):
+        assert cell in text
