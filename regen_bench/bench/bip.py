@@ -37,7 +37,7 @@ def parse_args(argv):
     p.add_argument("--demos", type=int, nargs="+", default=[25, 100])
     p.add_argument("--steps", type=int, default=40, help="timed steps per trial")
     p.add_argument("--warmup", type=int, default=5)
-    p.add_argument("--trials", type=int, default=3, help="fresh filters per configuration; lowest median kept")
+    p.add_argument("--trials", type=int, default=5, help="fresh filters per configuration; lowest median kept")
     p.add_argument("--impls", nargs="+", default=["regen", "dense"], choices=["regen", "dense"])
     p.add_argument("--threads", type=int, default=1, help="BLAS threads (0: leave as is)")
     p.add_argument("--seed", type=int, default=0)

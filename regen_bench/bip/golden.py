@@ -7,6 +7,7 @@ absolute error for the phase. Used by ``tests/test_bip_reference.py`` and by
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -27,14 +28,60 @@ BASIS_PREFIX = {"gauss": "gaussian", "sigm": "sigmoidal", "poly": "polynomial"}
 
 # Reference README "Tolerances": training quantities 1e-12; exact EKF runs in the literal
 # mode 1e-9 / 1e-8 / 1e-7 by case; a symmetric/Joseph/observed-rows update agrees to about 1e-5
-# (phase ~1e-6); our exact basis against the memo-cached runs ~5e-3 (no cache emulation here).
+# (phase ~1e-6); the memo-cached runs 1e-7 with an exact emulation of the memo (MemoBasis).
 TOLERANCES = {
     "train": 1e-12,
     "reference": {"small": 1e-9, "cyclic": 1e-9, "latent": 1e-8, "full": 1e-7},
     "robust": 1e-5,
     "robust_phase": 1e-5,
-    "cached": 2e-2,
+    "cached": 1e-7,
+    # robust mode against a memo-cached run: its ~1e-7 phase differences move some generation
+    # phases across a 1e-4 memo bucket, which changes those basis vectors by up to ~1e-4
+    "robust_cached_traj": 1e-3,
 }
+
+
+class MemoBasis:
+    """Emulation of the reference library's basis-value memo, for comparing with its
+    ``*_cached`` runs only (our engine never caches). Values are memoised per phase under the
+    key ``int(x * 1e4) / 1e4``; a hit returns the vector of the *first* phase with that key.
+    Derivatives are exact. Duck-types :class:`~regen_bench.bip.basis.BasisModel`; the
+    per-phase loop is acceptable here because this is an oracle, not the engine.
+    """
+
+    def __init__(self, basis, cache: dict | None = None):
+        self.basis = basis
+        self.cache = {} if cache is None else dict(cache)
+
+    def __getattr__(self, name):
+        return getattr(self.basis, name)
+
+    def snapshot(self) -> "MemoBasis":
+        """A copy with its own cache (the reference's ``deepcopy`` of the filter)."""
+        return MemoBasis(self.basis, self.cache)
+
+    def _value(self, x: float) -> np.ndarray:
+        key = int(x * 1e4) / 1e4
+        v = self.cache.get(key)
+        if v is None:
+            v = self.cache[key] = self.basis.values(x)[0]
+        return v
+
+    def values(self, phases) -> np.ndarray:
+        """``(n,)`` -> ``(n, B)`` through the memo."""
+        return np.stack([self._value(float(x)) for x in np.atleast_1d(np.asarray(phases, dtype=float))])
+
+    def derivatives(self, phases) -> np.ndarray:
+        """Exact (never memoised), ``(n, B)``."""
+        return self.basis.derivatives(phases)
+
+    def evaluate(self, phase: float):
+        """``((B,), (B,))``: memoised values, exact derivatives."""
+        return self._value(float(phase)), self.basis.derivatives(phase)[0]
+
+    def project(self, phases, weights) -> np.ndarray:
+        """``(n,)``, ``(D * B,)`` -> ``(n, D)`` through the memo."""
+        return self.values(phases) @ np.asarray(weights, dtype=float).reshape(-1, self.basis.n_basis).T
 
 
 def rel_error(ours, ref, absolute: bool = False) -> float:
@@ -142,6 +189,14 @@ def run_filter(prim: Primitive, inputs: dict, out: dict, variant: str, mode: str
     """Run our filter on the reference's test observations. Returns arrays keyed like the
     reference (DOFs x time where the reference is)."""
     v = f"ekf_{variant}"
+    gen_basis = prim.basis
+    if variant.endswith("cached"):
+        # the reference's order: fit + noise estimation fill the primitive's memo, the filter
+        # gets a snapshot of it, then get_mean_trajectory and generation keep filling the original
+        gen_basis = MemoBasis(prim.basis)
+        memo_prim = fit_primitive(reference_demos(inputs), gen_basis, cyclic=prim.cyclic)
+        prim = dataclasses.replace(memo_prim, basis=gen_basis.snapshot())
+        gen_basis.values(np.linspace(0.0, 1.0, 100))
     filt = BipFilter(prim, observed_dofs=out[f"{v}_active_dofs"], mode=mode, impl=impl,
                      process_var=float(out[f"{v}_proc_var"]), time_delta=float(out[f"{v}_time_delta"]),
                      phase_var=float(out[f"{v}_initial_phase_var"][0]),
@@ -162,17 +217,18 @@ def run_filter(prim: Primitive, inputs: dict, out: dict, variant: str, mode: str
         if t in cov_steps:
             res["state_cov"].append(cov)
         res["meas_model"].append(filt.last_jacobian())
-        res["traj"].append(filt.generate(ns, la).T)
-        res["traj_domain"].append(filt.generation_domain(ns, la))
+        dom = filt.generation_domain(ns, la)
+        res["traj"].append(gen_basis.project(dom, filt.weight_mean).T)
+        res["traj_domain"].append(dom)
     return {k: np.asarray(a) for k, a in res.items()}
 
 
 def compare_filter(prim: Primitive, inputs: dict, out: dict, case: str, variant: str, mode: str,
                    impl: str = "auto") -> list[dict]:
     """Per-step phase, state mean, covariance and trajectories of one EKF run and mode."""
-    cached = variant.endswith("cached")
-    if cached:
-        tol, tol_phase, label = TOLERANCES["cached"], TOLERANCES["cached"], f"{mode}-vs-cached"
+    if mode == "reference" and variant.endswith("cached"):
+        tol = tol_phase = TOLERANCES["cached"]
+        label = mode
     elif mode == "reference":
         tol = tol_phase = TOLERANCES["reference"][case]
         label = mode
@@ -187,7 +243,10 @@ def compare_filter(prim: Primitive, inputs: dict, out: dict, case: str, variant:
             continue
         absolute = q in ("phase", "traj_domain")
         err = rel_error(ours[q], out[f"{v}_{q}"], absolute=absolute)
-        recs.append(_rec(case, label, f"{variant}_{q}", err, tol_phase if absolute else tol))
+        tol_q = tol_phase if absolute else tol
+        if mode == "robust" and variant.endswith("cached") and q == "traj":
+            tol_q = TOLERANCES["robust_cached_traj"]
+        recs.append(_rec(case, label, f"{variant}_{q}", err, tol_q))
     return recs
 
 
