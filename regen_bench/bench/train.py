@@ -1,0 +1,217 @@
+"""Benchmark: ms per training step and per epoch of the networks.
+
+    python -m regen_bench.bench train [--repeats 5] [--out sweeps/bench/] [--json]
+    python -m regen_bench.bench.train --ablation     # what each optimisation buys
+
+Default sizes: batch 40, 50 steps, 45 DOFs, D_z 16, hidden 64; an epoch is
+300 sequences (8 optimiser steps). One thread (the protocol runs jobs in
+parallel, one thread each). Writes ``train.csv`` (and ``train_ablation.csv``)
+under ``--out``; ``--json`` prints ``{"train": [...rows...]}`` to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from regen_bench.nets.classifier import Classifier
+from regen_bench.nets.losses import (combine_losses, compute_mmd_per_step,
+                                     compute_recon_per_frame, compute_weighted_cel_per_frame)
+from regen_bench.nets.rwae import RWAE, SIGMA_FLOOR
+from regen_bench.nets.train import NetParams, SequenceSet, TrainConfig, train_classifier, train_rwae
+
+__all__ = ["main", "measure_step", "measure_epoch", "protocol_hours"]
+
+log = logging.getLogger(__name__)
+
+FIELDS = ["model", "batch", "steps", "dofs", "latent", "ms_per_step", "ms_per_epoch"]
+N_CLASSES = 4
+EPOCH_SEQS = 300
+# Thesis protocol (Appendix A): 9 cells x (5 trials x 3 folds + refit), 750 epochs.
+MODELS_PER_CELL = 5 * 3 + 1
+EPOCHS = 750
+
+
+def _make_batch(batch: int, steps: int, dofs: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    x = torch.from_numpy(rng.standard_normal((steps, batch, dofs)).astype(np.float32))
+    mask = torch.ones(steps, batch, dtype=torch.bool)
+    y = torch.from_numpy(rng.integers(0, N_CLASSES, (steps, batch)))
+    return x, mask, y
+
+
+def _naive_loss(model: RWAE, x, mask, y, weights=None):
+    """Straightforward per-timestep version (everything inside the loop): the baseline."""
+    d_z = model.latent_dim
+    w_enc = torch.cat([model.enc_z.weight, model.enc_x.weight], dim=1)
+    z_prev = x.new_zeros(x.shape[1], d_z)
+    rec, cel, mmd = [], [], []
+    for t in range(x.shape[0]):
+        h = F.dropout(torch.relu(F.linear(torch.cat([z_prev, x[t]], -1), w_enc,
+                                          model.enc_x.bias)), model.p_drop, model.training)
+        mu, s = model.enc_out(h).split(d_z, -1)
+        z = mu + (F.softplus(s) + SIGMA_FLOOR) * torch.randn_like(mu)
+        mu_p, s_p = model.prior(z_prev).split(d_z, -1)
+        zp = mu_p + (F.softplus(s_p) + SIGMA_FLOOR) * torch.randn_like(mu_p)
+        parts = [z, z_prev]
+        if model.head is not None:
+            logits = model.head(z)
+            parts.append(torch.softmax(logits, -1))
+            cel.append(compute_weighted_cel_per_frame(logits[None], y[t][None], mask[t][None],
+                                                      weights)[0])
+        rec.append(compute_recon_per_frame(x[t], model.decoder(torch.cat(parts, -1))))
+        mmd.append(compute_mmd_per_step(z[None], zp[None], mask[t][None])[0])
+        z_prev = z
+    return combine_losses(mask, torch.stack(rec), torch.stack(mmd), model.lam,
+                          torch.stack(cel) if cel else None)
+
+
+def _build(kind: str, dofs: int, latent: int, hidden: int, variant: str):
+    torch.manual_seed(0)
+    if kind == "classifier":
+        model = Classifier(dofs, N_CLASSES, hidden, 0.1)
+    else:
+        model = RWAE(dofs, latent, hidden, N_CLASSES if kind == "mtl_rwae" else 0, 0.1, 1.0)
+        model.use_fused = variant not in ("naive", "autograd_loop")
+    fused_adam = variant not in ("naive", "autograd_loop", "fused_recurrence")
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=fused_adam or None)
+    return model, opt
+
+
+def measure_step(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
+                 hidden: int = 64, variant: str = "default", repeats: int = 5,
+                 iters: int = 30) -> float:
+    """Median over ``repeats`` of the mean ms per optimiser step (forward, backward, Adam).
+
+    kind: ``rwae``, ``mtl_rwae`` or ``classifier``. variant (RWAE only):
+    ``naive`` (per-step loop doing everything), ``autograd_loop`` (vectorised
+    after the loop, autograd recurrence, plain Adam), ``fused_recurrence``
+    (+ hand-written BPTT), ``default`` (+ fused Adam).
+    """
+    model, opt = _build(kind, dofs, latent, hidden, variant)
+    model.train()
+    x, mask, y = _make_batch(batch, steps, dofs)
+    naive = variant == "naive" and kind != "classifier"
+
+    def one():
+        if naive:
+            terms = _naive_loss(model, x, mask, y)
+        else:
+            terms, _ = model.compute_loss_tm(x, mask, y if kind != "rwae" else None)
+        opt.zero_grad(set_to_none=True)
+        terms["loss"].backward()
+        opt.step()
+
+    for _ in range(5):
+        one()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(iters):
+            one()
+        times.append((time.perf_counter() - t0) / iters * 1e3)
+    return statistics.median(times)
+
+
+def measure_epoch(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
+                  hidden: int = 64, repeats: int = 3, epochs: int = 6) -> float:
+    """Median ms per epoch of the real ``train_*`` loop on 300 sequences (no validation).
+
+    Timed as (t(epochs) - t(1)) / (epochs - 1) to drop the set-up cost.
+    """
+    rng = np.random.default_rng(1)
+    x = rng.standard_normal((EPOCH_SEQS, steps, dofs)).astype(np.float32)
+    data = SequenceSet(x, np.ones(x.shape[:2], bool), rng.integers(0, N_CLASSES, x.shape[:2]))
+    params = NetParams(latent_dim=latent, hidden=hidden)
+
+    def run(n):
+        cfg = TrainConfig(epochs=n, batch_size=batch, seed=0)
+        t0 = time.perf_counter()
+        if kind == "classifier":
+            train_classifier(data, None, params, cfg, N_CLASSES)
+        else:
+            train_rwae(data, None, params, cfg, N_CLASSES if kind == "mtl_rwae" else 0)
+        return time.perf_counter() - t0
+
+    run(1)
+    times = [(run(epochs) - run(1)) / (epochs - 1) * 1e3 for _ in range(repeats)]
+    return statistics.median(times)
+
+
+def protocol_hours(ms_epoch: dict[str, float]) -> float:
+    """Wall hours of the thesis protocol on one thread, sequentially.
+
+    Per segmentation (3): MTL cell = MTL RWAE; RWAE + CL cell = RWAE + classifier;
+    CL cell = classifier; each cell trains 16 models for 750 epochs.
+    """
+    per_seg = ms_epoch["mtl_rwae"] + ms_epoch["rwae"] + 2 * ms_epoch["classifier"]
+    return 3 * per_seg * MODELS_PER_CELL * EPOCHS / 3.6e6
+
+
+def _write_csv(path: Path, rows: list[dict], fields: list[str]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m regen_bench.bench train", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="sweeps/bench/", help="output folder for the CSV")
+    ap.add_argument("--json", action="store_true", help="print the rows as JSON on stdout")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--batch", type=int, default=40)
+    ap.add_argument("--steps", type=int, default=50)
+    ap.add_argument("--dofs", type=int, default=45)
+    ap.add_argument("--latent", type=int, default=16)
+    ap.add_argument("--hidden", type=int, default=64)
+    ap.add_argument("--ablation", action="store_true",
+                    help="also time the slower RWAE variants (what each optimisation buys)")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    torch.set_num_threads(args.threads)
+    sizes = dict(batch=args.batch, steps=args.steps, dofs=args.dofs, latent=args.latent,
+                 hidden=args.hidden)
+    rows = []
+    for kind in ("rwae", "mtl_rwae", "classifier"):
+        ms_step = measure_step(kind, **sizes, repeats=args.repeats)
+        ms_epoch = measure_epoch(kind, **sizes, repeats=max(1, args.repeats // 2))
+        rows.append({"model": kind, "batch": args.batch, "steps": args.steps, "dofs": args.dofs,
+                     "latent": args.latent if kind != "classifier" else 0,
+                     "ms_per_step": round(ms_step, 3), "ms_per_epoch": round(ms_epoch, 2)})
+        log.info("%-10s %8.3f ms/step %9.2f ms/epoch", kind, ms_step, ms_epoch)
+    hours = protocol_hours({r["model"]: r["ms_per_epoch"] for r in rows})
+    log.info("thesis protocol (9 cells x 16 models x 750 epochs x %d seqs), 1 thread, "
+             "sequential: %.2f h", EPOCH_SEQS, hours)
+    out = Path(args.out)
+    _write_csv(out / "train.csv", rows, FIELDS)
+    result = {"train": rows}
+    if args.ablation:
+        abl = []
+        for kind in ("rwae", "mtl_rwae"):
+            for variant in ("naive", "autograd_loop", "fused_recurrence", "default"):
+                ms = measure_step(kind, **sizes, variant=variant, repeats=args.repeats)
+                abl.append({"model": kind, "variant": variant, "ms_per_step": round(ms, 3)})
+                log.info("%-10s %-17s %8.3f ms/step", kind, variant, ms)
+        _write_csv(out / "train_ablation.csv", abl, ["model", "variant", "ms_per_step"])
+        result["ablation"] = abl
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,215 @@
+"""Loss terms of the (MTL) RWAE: thesis eq. 2.1 and eq. 3.2.
+
+All functions are pure and work time-major, i.e. on batches laid out as
+``(n_steps, n_seq, ...)`` with a float mask ``(n_steps, n_seq)`` that is 1 on
+real frames and 0 on padding. Every term is computed only from unmasked
+entries (``torch.where``, never ``0 * value``, so that a NaN/inf in a padded
+step cannot leak into a loss or a gradient).
+
+Normalisation (a documented deviation from the literal eq. 3.2, which sums
+over time and averages over sequences): every term is averaged over the
+valid frames of the batch, ``(1 / sum(mask)) * sum_{i,t} mask_it * [...]``.
+This is eq. 3.2 divided by the batch's mean sequence length; it rescales all
+terms alike, so lambda keeps its meaning, and losses are comparable across
+data sets of different sequence lengths.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+
+__all__ = [
+    "IMQ_SCALES",
+    "imq_kernel_mixture",
+    "compute_mmd",
+    "compute_mmd_per_step",
+    "compute_recon_per_frame",
+    "compute_weighted_cel_per_frame",
+    "combine_losses",
+]
+
+#: Thesis 4.2.1: C in {0.1, 0.2, 0.5, 1, 2, 5, 10}. With ``scale_by_dim`` (default)
+#: the kernels use C = 2 * D_z * c, the WAE convention for a unit prior:
+#: E||x - y||^2 = 2 D_z for two unit Gaussians, so the mixture stays in its
+#: sensitive range whatever D_z is (Table A.1 searches D_z in 5..20).
+IMQ_SCALES: tuple[float, ...] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+
+def imq_kernel_mixture(sq_dist: torch.Tensor, scales_c: torch.Tensor) -> torch.Tensor:
+    """Mixture of IMQ kernels ``k = sum_C C / (C + d)`` on squared distances.
+
+    sq_dist: ``(...,)`` squared Euclidean distances, any shape.
+    scales_c: ``(n_scales,)`` the (already scaled) constants C.
+    Returns ``(...,)``, same shape as ``sq_dist`` (plain autograd; the MMD
+    uses the fused :class:`_WeightedImqSum` instead).
+    """
+    k = torch.zeros_like(sq_dist)
+    for c in scales_c.tolist():
+        k = k + (sq_dist + c).reciprocal() * c
+    return k
+
+
+class _MmdImq(torch.autograd.Function):
+    """``out_t = sum_ij W_tij k(||x_ti - x_tj||^2)`` for the IMQ mixture k.
+
+    x: ``(T, M, D_z)`` stacked samples; w: ``(T, M, M)`` symmetric pair
+    weights (no gradient); scales: python floats. Analytic gradient
+    ``d out_t / d x_ti = 4 (sum_j G_tij x_ti - sum_j G_tij x_tj)``,
+    ``G = W * dk/dd``: one bmm, where autograd would chain
+    distance, division and reduction backward passes. ``dk/dd = -sum_C C /
+    (C + d)^2`` is accumulated in the same pass as k (the kernel is the most
+    expensive part of a training step: T x (2N)^2 entries x 7 scales).
+    """
+
+    @staticmethod
+    def forward(ctx, x, w, scales):
+        sq = (x * x).sum(-1)
+        d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
+        d.clamp_min_(0.0)
+        need_grad = ctx.needs_input_grad[0]
+        k = torch.zeros_like(d)
+        dk = torch.zeros_like(d) if need_grad else None
+        r = torch.empty_like(d)
+        for c in scales:
+            torch.add(d, c, out=r)
+            r.reciprocal_()
+            k.add_(r, alpha=c)
+            if need_grad:
+                dk.addcmul_(r, r, value=-c)
+        if need_grad:
+            ctx.save_for_backward(x, dk.mul_(w))
+        return k.mul_(w).sum((1, 2))
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        x, g = ctx.saved_tensors
+        g = g * grad_out.view(-1, 1, 1)
+        grad_x = torch.baddbmm(g.sum(2, keepdim=True) * x, g, x, alpha=-1.0).mul_(4.0)
+        return grad_x, None, None
+
+
+_BLOCK_CACHE: dict = {}
+
+
+def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(2N, 2N)`` indicators of same-set pairs (QQ, PP) and cross pairs (QP, PQ)."""
+    key = (n_seq, unbiased, dtype, str(device))
+    hit = _BLOCK_CACHE.get(key)
+    if hit is None:
+        idx = torch.arange(2 * n_seq, device=device) >= n_seq
+        same = (idx.unsqueeze(0) == idx.unsqueeze(1)).to(dtype)
+        cross = 1.0 - same
+        if unbiased:
+            same = same - torch.eye(2 * n_seq, dtype=dtype, device=device)
+        hit = (same, cross)
+        _BLOCK_CACHE[key] = hit
+    return hit
+
+
+def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | None = None,
+                         scales: Sequence[float] = IMQ_SCALES, scale_by_dim: bool = True,
+                         unbiased: bool = True) -> torch.Tensor:
+    """MMD^2 between encodings and prior samples at every timestep (eq. 2.1).
+
+    q: ``(n_steps, n_seq, D_z)`` encodings (samples of Q_{z_t}).
+    p: ``(n_steps, n_seq, D_z)`` prior samples (samples of P_{z_t}).
+    mask: ``(n_steps, n_seq)`` 1/True on valid frames; None = all valid.
+    Returns ``(n_steps,)``: at step t the estimate over the n_t valid
+    sequences; 0 where n_t < 2.
+
+    ``unbiased`` (default, as in WAE): off-diagonal means for the QQ and PP
+    terms, the full mean for the QP term; ~0 in expectation for two samples
+    of one distribution. ``unbiased=False``: the V-statistic (all pairs),
+    exactly 0 for identical sample sets and never negative.
+    """
+    if q.shape != p.shape or q.dim() != 3:
+        raise ValueError(f"q and p must both be (n_steps, n_seq, D_z); got {tuple(q.shape)} "
+                         f"and {tuple(p.shape)}")
+    n_steps, n_seq, d_z = q.shape
+    factor = 2.0 * d_z if scale_by_dim else 1.0
+    c = [factor * s for s in scales]
+    with torch.no_grad():
+        if mask is None:
+            m = torch.ones(n_steps, n_seq, dtype=q.dtype, device=q.device)
+        else:
+            m = mask.to(q.dtype)
+        n = m.sum(1)
+        ok = n >= 2
+        safe_n = torch.where(ok, n, torch.full_like(n, 2.0))
+        a = 1.0 / (safe_n * (safe_n - 1.0)) if unbiased else 1.0 / (safe_n * safe_n)
+        b = torch.where(ok, 1.0 / (safe_n * safe_n), torch.zeros_like(n))
+        a = torch.where(ok, a, torch.zeros_like(n))
+        same, cross = _block_masks(n_seq, unbiased, q.dtype, q.device)
+        m2 = torch.cat([m, m], dim=1)
+        # QP and PQ blocks each carry -1/n^2: together the "-2/n^2 sum k(q, p)"
+        w = (m2.unsqueeze(2) * m2.unsqueeze(1)) * (a.view(-1, 1, 1) * same
+                                                   - b.view(-1, 1, 1) * cross)
+    return _MmdImq.apply(torch.cat([q, p], dim=1), w, c)
+
+
+def compute_mmd(q: torch.Tensor, p: torch.Tensor, scales: Sequence[float] = IMQ_SCALES,
+                scale_by_dim: bool = True, unbiased: bool = True) -> torch.Tensor:
+    """MMD^2 between two sample sets ``(n, D_z)`` each; a scalar tensor."""
+    if q.dim() != 2:
+        raise ValueError(f"q and p must be (n, D_z); got {tuple(q.shape)}")
+    return compute_mmd_per_step(q.unsqueeze(0), p.unsqueeze(0), None, scales, scale_by_dim,
+                                unbiased)[0]
+
+
+def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor) -> torch.Tensor:
+    """Squared reconstruction error per frame, averaged over DOFs.
+
+    x, x_hat: ``(n_steps, n_seq, D)``. Returns ``(n_steps, n_seq)``.
+    (The mean over DOFs - the thesis' reported MSE - rather than the sum
+    keeps the term on the scale of the CEL and of lambda * MMD.)
+    """
+    return (x_hat - x).pow(2).mean(-1)
+
+
+def compute_weighted_cel_per_frame(logits: torch.Tensor, targets: torch.Tensor,
+                                   mask: torch.Tensor,
+                                   class_weights: torch.Tensor | None = None) -> torch.Tensor:
+    """Weighted cross-entropy ``-w_y log softmax(o)_y`` per frame (eq. 3.2).
+
+    logits: ``(n_steps, n_seq, K)``; targets: ``(n_steps, n_seq)`` int64 (any
+    value on padding); mask: ``(n_steps, n_seq)`` bool; class_weights:
+    ``(K,)`` or None (= eq. 3.1, unit weights). Returns ``(n_steps, n_seq)``,
+    0 on padding.
+    """
+    safe_t = torch.where(mask, targets, torch.zeros_like(targets))
+    logp = F.log_softmax(logits, dim=-1)
+    nll = -logp.gather(-1, safe_t.unsqueeze(-1)).squeeze(-1)
+    if class_weights is not None:
+        nll = nll * class_weights[safe_t]
+    return torch.where(mask, nll, torch.zeros_like(nll))
+
+
+def combine_losses(mask: torch.Tensor, recon: torch.Tensor | None = None,
+                   mmd_per_step: torch.Tensor | None = None, lam: float = 1.0,
+                   cel: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    """Masked combination of the terms (eq. 3.2, normalised per valid frame).
+
+    mask: ``(n_steps, n_seq)`` bool. recon, cel: ``(n_steps, n_seq)`` per
+    frame; mmd_per_step: ``(n_steps,)``. Returns scalar tensors ``loss`` and
+    each present term (``recon``, ``mmd``, ``cel``), each the mean over valid
+    frames, ``loss = recon + lam * mmd + cel``.
+    """
+    mf = mask.to(torch.float32 if recon is None else recon.dtype)
+    n_valid = mf.sum().clamp_min(1.0)
+    out: dict[str, torch.Tensor] = {}
+    total = torch.zeros((), dtype=mf.dtype, device=mf.device)
+    if recon is not None:
+        out["recon"] = torch.where(mask, recon, torch.zeros_like(recon)).sum() / n_valid
+        total = total + out["recon"]
+    if mmd_per_step is not None:
+        # sum_{i,t} delta_it * MMD_t = sum_t n_t * MMD_t
+        out["mmd"] = (mf.sum(1) * mmd_per_step).sum() / n_valid
+        total = total + lam * out["mmd"]
+    if cel is not None:
+        out["cel"] = torch.where(mask, cel, torch.zeros_like(cel)).sum() / n_valid
+        total = total + out["cel"]
+    out["loss"] = total
+    return out

@@ -1,0 +1,410 @@
+"""Simplified (MTL) Recurrent Wasserstein Auto-Encoder (thesis 2.1.3, 3.2.2).
+
+The latent ``z_t`` is the recurrent state (no separate hidden state):
+
+    Enc([z_{t-1}, x_t]) -> (mu_t, sigma_t),   z_t = mu_t + sigma_t * eps_t
+    Prior(z_{t-1})      -> (mu_p, sigma_p),   zp_t = mu_p + sigma_p * eps'_t
+    CL(z_t)             -> softmax over K classes            (MTL only)
+    Dec([z_t, z_{t-1}, CL(z_t)])  -> x_hat_t                 (CL part: MTL only)
+
+with ``z_{-1} = 0``. Every component is a two-layer MLP
+``Linear -> ReLU -> Dropout -> Linear`` of width ``hidden`` (Appendix B:
+shallow), one dropout probability for the whole model, ``sigma =
+softplus(.) + 1e-4``. Everything is causal: step t uses frames <= t only, so
+:meth:`RWAE.step` (online) and :meth:`RWAE.encode` (whole sequence) give
+the same numbers.
+
+Speed: the sampled ``z_{t-1}`` feeding the encoder forces a loop over time.
+Only that loop is sequential; it is a hand-written forward/backward
+(:class:`_EncoderRecurrence`) over preallocated buffers with no autograd
+bookkeeping per step, the ``x_t`` half of the first encoder layer is one
+matmul for all steps before the loop, and the prior, head, decoder and
+losses run vectorised over time after it. :func:`run_encoder_reference` is
+the plain-autograd version of the same recurrence (tests check both agree).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .losses import (IMQ_SCALES, combine_losses, compute_mmd_per_step,
+                     compute_recon_per_frame, compute_weighted_cel_per_frame)
+
+__all__ = ["RWAE", "run_encoder_reference", "make_dropout_mask", "FastDropout", "SIGMA_FLOOR"]
+
+SIGMA_FLOOR = 1e-4
+
+
+def make_dropout_mask(shape, p: float, dtype: torch.dtype, device) -> torch.Tensor:
+    """Inverted-dropout mask ``(*shape)``: 0 with probability ~p, else 1 / keep.
+
+    On the CPU the mask comes from 16-bit slices of 64-bit random integers
+    (4 draws per generator call): about 4x cheaper than ``bernoulli_``, which
+    dominated the step's RNG cost. p is quantised to 1/65536 and the scale
+    uses the quantised keep probability, so the mask's mean is exactly 1.
+    """
+    keep = 1.0 - p
+    dev = torch.device(device)
+    if dev.type != "cpu":
+        return torch.empty(shape, dtype=dtype, device=dev).bernoulli_(keep).div_(keep)
+    n = 1
+    for s in shape:
+        n *= int(s)
+    thr = int(round(keep * 65536))
+    bits = torch.empty((n + 3) // 4, dtype=torch.int64).random_(-2 ** 63, 2 ** 63 - 1)
+    u16 = bits.view(torch.int16)[:n].view(shape)
+    return (u16 < thr - 32768).to(dtype).mul_(65536.0 / thr)
+
+
+class FastDropout(nn.Module):
+    """Drop-in ``nn.Dropout`` using :func:`make_dropout_mask` (same semantics)."""
+
+    def __init__(self, p: float):
+        super().__init__()
+        self.p = float(p)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.training or self.p == 0.0:
+            return x
+        return x * make_dropout_mask(x.shape, self.p, x.dtype, x.device)
+
+    def extra_repr(self) -> str:
+        return f"p={self.p}"
+
+
+def _mlp(n_in: int, hidden: int, n_out: int, dropout: float) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), FastDropout(dropout),
+                         nn.Linear(hidden, n_out))
+
+
+class _EncoderRecurrence(torch.autograd.Function):
+    """z_t = mu_t + softplus(s_t) * eps_t, [mu_t, s_t] = W2 (m_t * relu(pre_t + Wz z_{t-1})) + b2.
+
+    Inputs (time-major): pre ``(T, N, H)`` (= W_x x_t + b1, for all t),
+    wz ``(H, D_z)``, w2 ``(2 D_z, H)``, b2 ``(2 D_z,)``, eps ``(T, N, D_z)``,
+    dmask ``(T, N, H)`` (inverted-dropout mask) or an empty tensor for none.
+    Output z ``(T, N, D_z)``.
+
+    The backward pass is BPTT by hand: per step only the two small matmuls
+    that carry the gradient to z_{t-1}; the weight gradients are single large
+    matmuls over all steps after the loop.
+    """
+
+    @staticmethod
+    def forward(ctx, pre, wz, w2, b2, eps, dmask):
+        n_steps, n_seq, hidden = pre.shape
+        d_z = wz.shape[1]
+        has_drop = dmask.numel() > 0
+        wz_t = wz.t()
+        w_mu_t, w_s_t = w2[:d_z].t(), w2[d_z:].t()
+        b_mu, b_s = b2[:d_z], b2[d_z:]
+        hm = pre.new_empty(n_steps, n_seq, hidden)   # post-ReLU, post-dropout hidden
+        mu = pre.new_empty(n_steps, n_seq, d_z)
+        s = pre.new_empty(n_steps, n_seq, d_z)       # separate buffers: contiguous softplus
+        z = pre.new_empty(n_steps, n_seq, d_z)
+        z_prev = pre.new_zeros(n_seq, d_z)
+        for t in range(n_steps):
+            h_t = hm[t]
+            torch.addmm(pre[t], z_prev, wz_t, out=h_t)
+            if has_drop:
+                h_t.mul_(dmask[t])           # relu(h) * m == relu(h * m) for m >= 0
+            h_t.relu_()
+            torch.addmm(b_mu, h_t, w_mu_t, out=mu[t])
+            torch.addmm(b_s, h_t, w_s_t, out=s[t])
+            sigma = F.softplus(s[t]).add_(SIGMA_FLOOR)
+            torch.addcmul(mu[t], sigma, eps[t], out=z[t])
+            z_prev = z[t]
+        # d z / d s = eps * sigmoid(s); stored as [1, eps*sigmoid(s)] so the
+        # backward step builds d o_t with a single broadcast multiply.
+        dz_do = torch.ones(n_steps, n_seq, 2, d_z, dtype=pre.dtype, device=pre.device)
+        torch.mul(eps, torch.sigmoid(s), out=dz_do[:, :, 1])
+        gate = (hm > 0).to(pre.dtype)
+        if has_drop:
+            gate.mul_(dmask)
+        ctx.save_for_backward(wz, w2, z, hm, gate, dz_do)
+        return z
+
+    @staticmethod
+    def backward(ctx, grad_z):
+        wz, w2, z, hm, gate, dz_do = ctx.saved_tensors
+        n_steps, n_seq, d_z = z.shape
+        hidden = hm.shape[2]
+        grad_z = grad_z.contiguous()
+        g_o = grad_z.new_empty(n_steps, n_seq, 2, d_z)
+        g_pre = grad_z.new_empty(n_steps, n_seq, hidden)
+        g_next = None
+        for t in range(n_steps - 1, -1, -1):
+            gz = grad_z[t] if g_next is None else grad_z[t] + g_next
+            g_o_t = g_o[t]
+            torch.mul(gz.unsqueeze(1), dz_do[t], out=g_o_t)
+            g_h = torch.mm(g_o_t.view(n_seq, 2 * d_z), w2)
+            torch.mul(g_h, gate[t], out=g_pre[t])
+            if t > 0:
+                g_next = torch.mm(g_pre[t], wz)
+        g_o2 = g_o.view(n_steps * n_seq, 2 * d_z)
+        g_w2 = g_o2.t().mm(hm.view(n_steps * n_seq, hidden))
+        g_b2 = g_o2.sum(0)
+        g_wz = None
+        if ctx.needs_input_grad[1] and n_steps > 1:
+            g_wz = g_pre[1:].reshape(-1, hidden).t().mm(z[:-1].reshape(-1, d_z))
+        elif ctx.needs_input_grad[1]:
+            g_wz = torch.zeros_like(wz)
+        return g_pre, g_wz, g_w2, g_b2, None, None
+
+
+def run_encoder_reference(pre: torch.Tensor, wz: torch.Tensor, w2: torch.Tensor,
+                          b2: torch.Tensor, eps: torch.Tensor,
+                          dmask: torch.Tensor | None) -> torch.Tensor:
+    """Plain-autograd version of :class:`_EncoderRecurrence` (same signature).
+
+    pre ``(T, N, H)``; returns z ``(T, N, D_z)``. Used by tests and as a
+    fallback when a second derivative is needed.
+    """
+    d_z = wz.shape[1]
+    z_prev = pre.new_zeros(pre.shape[1], d_z)
+    out = []
+    for t in range(pre.shape[0]):
+        h = pre[t] + z_prev @ wz.t()
+        if dmask is not None:
+            h = h * dmask[t]
+        h = torch.relu(h)
+        o = h @ w2.t() + b2
+        z_prev = o[:, :d_z] + (F.softplus(o[:, d_z:]) + SIGMA_FLOOR) * eps[t]
+        out.append(z_prev)
+    return torch.stack(out)
+
+
+class RWAE(nn.Module):
+    """Simplified RWAE, with an optional per-timestep classification head (MTL).
+
+    n_dofs: D, the per-agent DOFs of a frame (one encoder serves both agents).
+    latent_dim: D_z. hidden: width of every MLP. n_classes: K (0 = plain
+    RWAE, no head). dropout: one probability for all dropout layers.
+    lam: lambda of eq. 2.1. mmd_scale_by_dim: IMQ constants C = 2 D_z c
+    (WAE convention) instead of the raw c in {0.1, ..., 10}.
+
+    Batches are ``(n_seq, n_steps, D)``; the model works time-major inside.
+    """
+
+    def __init__(self, n_dofs: int, latent_dim: int = 16, hidden: int = 64, n_classes: int = 0,
+                 dropout: float = 0.1, lam: float = 1.0, mmd_scale_by_dim: bool = True):
+        super().__init__()
+        if n_dofs < 1 or latent_dim < 1 or hidden < 1 or n_classes < 0:
+            raise ValueError(f"RWAE sizes must be positive: n_dofs={n_dofs}, latent_dim="
+                             f"{latent_dim}, hidden={hidden}, n_classes={n_classes}")
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1); got {dropout}")
+        self.config = dict(n_dofs=int(n_dofs), latent_dim=int(latent_dim), hidden=int(hidden),
+                           n_classes=int(n_classes), dropout=float(dropout), lam=float(lam),
+                           mmd_scale_by_dim=bool(mmd_scale_by_dim))
+        self.n_dofs, self.latent_dim, self.hidden = n_dofs, latent_dim, hidden
+        self.n_classes, self.p_drop, self.lam = n_classes, float(dropout), float(lam)
+        self.mmd_scale_by_dim = mmd_scale_by_dim
+        # Enc: Linear(D + D_z -> H) split into its x part (bias here) and z part.
+        self.enc_x = nn.Linear(n_dofs, hidden)
+        self.enc_z = nn.Linear(latent_dim, hidden, bias=False)
+        self.enc_out = nn.Linear(hidden, 2 * latent_dim)
+        self.prior = _mlp(latent_dim, hidden, 2 * latent_dim, dropout)
+        self.head = _mlp(latent_dim, hidden, n_classes, dropout) if n_classes else None
+        self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
+        self.use_fused = True
+
+    # ------------------------------------------------------------------ core
+    def _encode_tm(self, x_tm: torch.Tensor, sample: bool) -> torch.Tensor:
+        """x_tm ``(T, N, D)`` -> z ``(T, N, D_z)`` (samples if ``sample``, else mu)."""
+        pre = self.enc_x(x_tm)   # the x_t half of Enc's first layer, all steps at once
+        n_steps, n_seq, _ = pre.shape
+        drop = self.training and self.p_drop > 0
+        dmask = None
+        if drop:
+            dmask = make_dropout_mask(pre.shape, self.p_drop, pre.dtype, pre.device)
+        if sample:
+            eps = torch.randn(n_steps, n_seq, self.latent_dim, dtype=pre.dtype, device=pre.device)
+        else:
+            eps = pre.new_zeros(n_steps, n_seq, self.latent_dim)
+        if self.use_fused:
+            return _EncoderRecurrence.apply(pre, self.enc_z.weight, self.enc_out.weight,
+                                            self.enc_out.bias, eps,
+                                            dmask if drop else pre.new_empty(0))
+        return run_encoder_reference(pre, self.enc_z.weight, self.enc_out.weight,
+                                     self.enc_out.bias, eps, dmask)
+
+    @staticmethod
+    def _shift(z: torch.Tensor) -> torch.Tensor:
+        """z_{t-1} for every t, with z_{-1} = 0: ``(T, N, D_z)``."""
+        return torch.cat([torch.zeros_like(z[:1]), z[:-1]], dim=0)
+
+    def _decode_tm(self, z: torch.Tensor, z_prev: torch.Tensor):
+        """Head and decoder, vectorised over time. Returns (x_hat, logits or None)."""
+        logits = None
+        parts = [z, z_prev]
+        if self.head is not None:
+            logits = self.head(z)
+            parts.append(torch.softmax(logits, dim=-1))
+        return self.decoder(torch.cat(parts, dim=-1)), logits
+
+    def _prior_tm(self, z_prev: torch.Tensor, sample: bool = True) -> torch.Tensor:
+        o = self.prior(z_prev)
+        mu, s = o.split(self.latent_dim, dim=-1)
+        if not sample:
+            return mu
+        return mu + (F.softplus(s) + SIGMA_FLOOR) * torch.randn_like(mu)
+
+    def forward_tm(self, x_tm: torch.Tensor, sample: bool | None = None,
+                   prior_eps_generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+        """Full pass on a time-major batch ``x_tm (T, N, D)``.
+
+        Returns ``z, z_prior (T, N, D_z)``, ``x_hat (T, N, D)`` and
+        ``logits (T, N, K)`` (MTL). ``sample`` defaults to ``self.training``;
+        prior samples are always drawn (they are what the MMD compares with),
+        from ``prior_eps_generator`` when given (deterministic evaluation).
+        """
+        if sample is None:
+            sample = self.training
+        z = self._encode_tm(x_tm, sample)
+        z_prev = self._shift(z)
+        o = self.prior(z_prev)
+        mu_p, s_p = o.split(self.latent_dim, dim=-1)
+        eps_p = torch.randn(mu_p.shape, dtype=mu_p.dtype, device=mu_p.device,
+                            generator=prior_eps_generator)
+        z_prior = mu_p + (F.softplus(s_p) + SIGMA_FLOOR) * eps_p
+        x_hat, logits = self._decode_tm(z, z_prev)
+        out = {"z": z, "z_prior": z_prior, "x_hat": x_hat}
+        if logits is not None:
+            out["logits"] = logits
+        return out
+
+    def compute_loss_tm(self, x_tm: torch.Tensor, mask_tm: torch.Tensor,
+                        targets_tm: torch.Tensor | None = None,
+                        class_weights: torch.Tensor | None = None,
+                        sample: bool | None = None,
+                        prior_eps_generator: torch.Generator | None = None):
+        """Masked eq. 3.2 (eq. 2.1 without a head) on a time-major batch.
+
+        x_tm ``(T, N, D)``, mask_tm ``(T, N)`` bool, targets_tm ``(T, N)``
+        int64 (MTL). Returns (terms dict of scalar tensors, forward outputs).
+        """
+        out = self.forward_tm(x_tm, sample, prior_eps_generator)
+        recon = compute_recon_per_frame(x_tm, out["x_hat"])
+        mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
+                                   scale_by_dim=self.mmd_scale_by_dim)
+        cel = None
+        if self.head is not None:
+            if targets_tm is None:
+                raise ValueError("an MTL RWAE (n_classes > 0) needs per-frame targets")
+            cel = compute_weighted_cel_per_frame(out["logits"], targets_tm, mask_tm, class_weights)
+        return combine_losses(mask_tm, recon, mmd, self.lam, cel), out
+
+    # ------------------------------------------------------------ numpy API
+    def _as_batch(self, x) -> tuple[torch.Tensor, bool]:
+        arr = np.asarray(x, dtype=np.float32)
+        single = arr.ndim == 2
+        if single:
+            arr = arr[None]
+        if arr.ndim != 3 or arr.shape[2] != self.n_dofs:
+            raise ValueError(f"x must be (n_steps, {self.n_dofs}) or (n_seq, n_steps, "
+                             f"{self.n_dofs}); got {np.shape(x)}")
+        dev = next(self.parameters()).device
+        return torch.from_numpy(arr).to(dev).transpose(0, 1), single
+
+    def encode(self, x) -> np.ndarray:
+        """Deterministic encoding (mu path, no dropout).
+
+        x: ``(n_steps, D)`` or ``(n_seq, n_steps, D)``. Returns z with the
+        same leading shape and last dim D_z, float64.
+        """
+        x_tm, single = self._as_batch(x)
+        with torch.inference_mode(), _eval_mode(self):
+            z = self._encode_tm(x_tm, sample=False).transpose(0, 1)
+        z = z.double().cpu().numpy()
+        return z[0] if single else z
+
+    def predict_proba(self, x) -> np.ndarray:
+        """Per-frame class probabilities (MTL): ``(..., n_steps, K)`` float64."""
+        if self.head is None:
+            raise ValueError("predict_proba needs an MTL RWAE (n_classes > 0)")
+        x_tm, single = self._as_batch(x)
+        with torch.inference_mode(), _eval_mode(self):
+            z = self._encode_tm(x_tm, sample=False)
+            p = torch.softmax(self.head(z), dim=-1).transpose(0, 1)
+        p = p.double().cpu().numpy()
+        return p[0] if single else p
+
+    def reconstruct(self, x) -> np.ndarray:
+        """Deterministic reconstruction ``x_hat`` of x, same shape as x, float64."""
+        x_tm, single = self._as_batch(x)
+        with torch.inference_mode(), _eval_mode(self):
+            z = self._encode_tm(x_tm, sample=False)
+            x_hat, _ = self._decode_tm(z, self._shift(z))
+        x_hat = x_hat.transpose(0, 1).double().cpu().numpy()
+        return x_hat[0] if single else x_hat
+
+    def decode_sequence(self, z) -> np.ndarray:
+        """Decode latent trajectories from ``[z_t, z_{t-1}]`` pairs (z_{-1} = 0).
+
+        z: ``(n_steps, D_z)`` or ``(n_seq, n_steps, D_z)``. For MTL the
+        decoder gets the head's own probabilities ``CL(z_t)``. Returns
+        ``(..., n_steps, D)`` float64.
+        """
+        arr = np.asarray(z, dtype=np.float32)
+        single = arr.ndim == 2
+        if single:
+            arr = arr[None]
+        if arr.ndim != 3 or arr.shape[2] != self.latent_dim:
+            raise ValueError(f"z must be (n_steps, {self.latent_dim}) or (n_seq, n_steps, "
+                             f"{self.latent_dim}); got {np.shape(z)}")
+        dev = next(self.parameters()).device
+        z_tm = torch.from_numpy(arr).to(dev).transpose(0, 1)
+        with torch.inference_mode(), _eval_mode(self):
+            x_hat, _ = self._decode_tm(z_tm, self._shift(z_tm))
+        x_hat = x_hat.transpose(0, 1).double().cpu().numpy()
+        return x_hat[0] if single else x_hat
+
+    # ---------------------------------------------------------- online API
+    def initial_state(self) -> torch.Tensor:
+        """State before the first frame: z_{-1} = 0, ``(D_z,)`` (CPU/device tensor)."""
+        dev = next(self.parameters()).device
+        return torch.zeros(self.latent_dim, device=dev)
+
+    def step(self, x_t, state: torch.Tensor):
+        """One online step (deterministic: mu path, eval-mode numerics).
+
+        x_t: ``(D,)`` frame; state: z_{t-1} ``(D_z,)`` from
+        :meth:`initial_state` or the previous call (never modified).
+        Returns ``(z_t (D_z,) float64, probs (K,) float64 or None, new_state)``.
+        Equal to the t-th row of :meth:`encode` / :meth:`predict_proba`.
+        """
+        x = torch.as_tensor(np.asarray(x_t, dtype=np.float32), device=state.device)
+        if x.shape != (self.n_dofs,):
+            raise ValueError(f"x_t must be ({self.n_dofs},); got {tuple(x.shape)}")
+        with torch.inference_mode():
+            # Same ops as the loop body of _EncoderRecurrence (eval: no dropout, eps = 0).
+            h = torch.addmm(self.enc_x(x.unsqueeze(0)), state.unsqueeze(0), self.enc_z.weight.t())
+            h = torch.relu(h)
+            o = torch.addmm(self.enc_out.bias, h, self.enc_out.weight.t())
+            z = o[0, :self.latent_dim].clone()
+            probs = None
+            if self.head is not None:
+                was = self.head.training
+                self.head.eval()
+                probs = torch.softmax(self.head(z), dim=-1).double().cpu().numpy()
+                self.head.train(was)
+        return z.double().cpu().numpy(), probs, z
+
+
+class _eval_mode:
+    """Context manager: module in eval mode, previous mode restored after."""
+
+    def __init__(self, module: nn.Module):
+        self.module = module
+
+    def __enter__(self):
+        self.was = self.module.training
+        self.module.eval()
+
+    def __exit__(self, *exc):
+        self.module.train(self.was)
+        return False

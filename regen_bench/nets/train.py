@@ -1,0 +1,451 @@
+"""Training and evaluation of the RWAE variants and the classifier.
+
+Plain arrays and dataclasses in, a :class:`TrainResult` out; no Hydra.
+Adam, mini-batches (default 40), validation after every epoch, the best
+checkpoint by validation loss, optional patience-based early stopping.
+A non-finite loss ends the run with ``status="failed"`` and a reason
+instead of raising. The same seed gives the same losses on the CPU.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import torch
+import torch.nn as nn
+from tqdm.auto import tqdm
+
+from .classifier import Classifier
+from .rwae import RWAE
+
+__all__ = [
+    "SequenceSet",
+    "NetParams",
+    "TrainConfig",
+    "TrainResult",
+    "train_rwae",
+    "train_classifier",
+    "evaluate_rwae",
+    "evaluate_classifier",
+    "limit_threads",
+    "resolve_device",
+]
+
+log = logging.getLogger(__name__)
+
+EVAL_CHUNK = 256  # sequences per evaluation forward pass (bounds the MMD's (T, 2N, 2N) memory)
+
+
+# --------------------------------------------------------------------- data
+@dataclass(frozen=True)
+class SequenceSet:
+    """Padded sequences with a validity mask and optional per-frame targets.
+
+    x: ``(n_seq, T_max, D)`` float32; mask: ``(n_seq, T_max)`` bool (True =
+    real frame); targets: ``(n_seq, T_max)`` int64 class per frame or None
+    (any value on padded frames). Padded frames never reach a loss; the
+    recurrence is causal, so trailing padding never changes valid outputs.
+    """
+
+    x: np.ndarray
+    mask: np.ndarray
+    targets: np.ndarray | None = None
+
+    def __post_init__(self):
+        x = np.asarray(self.x)
+        mask = np.asarray(self.mask)
+        if x.ndim != 3:
+            raise ValueError(f"SequenceSet.x must be (n_seq, T_max, D); got shape {x.shape}")
+        if mask.shape != x.shape[:2]:
+            raise ValueError(f"SequenceSet.mask must be {x.shape[:2]} (n_seq, T_max); got "
+                             f"{mask.shape}")
+        mask = mask.astype(bool)
+        x = np.where(mask[..., None], x, 0.0).astype(np.float32)  # padding content is irrelevant
+        if not np.isfinite(x).all():
+            raise ValueError("SequenceSet.x has non-finite values on unmasked frames")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "mask", mask)
+        if self.targets is not None:
+            t = np.asarray(self.targets)
+            if t.shape != mask.shape:
+                raise ValueError(f"SequenceSet.targets must be {mask.shape}; got {t.shape}")
+            t = np.where(mask, t, 0).astype(np.int64)
+            if (t < 0).any():
+                raise ValueError("SequenceSet.targets has negative classes on unmasked frames")
+            object.__setattr__(self, "targets", t)
+
+    @classmethod
+    def from_sequences(cls, xs: Sequence[np.ndarray],
+                       targets: Sequence[np.ndarray] | None = None) -> "SequenceSet":
+        """Pad a list of ``(n_steps_i, D)`` arrays (and ``(n_steps_i,)`` targets)."""
+        if len(xs) == 0:
+            raise ValueError("from_sequences: no sequences given")
+        d = np.asarray(xs[0]).shape[1]
+        t_max = max(len(s) for s in xs)
+        x = np.zeros((len(xs), t_max, d), np.float32)
+        mask = np.zeros((len(xs), t_max), bool)
+        y = None if targets is None else np.zeros((len(xs), t_max), np.int64)
+        for i, s in enumerate(xs):
+            s = np.asarray(s)
+            if s.ndim != 2 or s.shape[1] != d:
+                raise ValueError(f"from_sequences: sequence {i} has shape {s.shape}, expected "
+                                 f"(n_steps, {d})")
+            x[i, :len(s)] = s
+            mask[i, :len(s)] = True
+            if y is not None:
+                ti = np.asarray(targets[i])
+                if ti.shape != (len(s),):
+                    raise ValueError(f"from_sequences: targets {i} has shape {ti.shape}, "
+                                     f"expected ({len(s)},)")
+                y[i, :len(s)] = ti
+        return cls(x, mask, y)
+
+    @property
+    def n_seq(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def n_dofs(self) -> int:
+        return int(self.x.shape[2])
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """``(n_seq,)`` index of the last valid frame + 1 (0 for empty rows)."""
+        any_valid = self.mask.any(1)
+        last = self.mask.shape[1] - np.argmax(self.mask[:, ::-1], axis=1)
+        return np.where(any_valid, last, 0)
+
+    def subset(self, index) -> "SequenceSet":
+        """Rows ``index`` (array of ints or bool mask) as a new set."""
+        idx = np.asarray(index)
+        return SequenceSet(self.x[idx], self.mask[idx],
+                           None if self.targets is None else self.targets[idx])
+
+
+# ------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class NetParams:
+    """The Table A.1 knobs (D_z, lambda, alpha, p_dropout) plus the MLP/LSTM width."""
+
+    latent_dim: int = 16
+    lam: float = 1.0
+    lr: float = 1e-3
+    dropout: float = 0.1
+    hidden: int = 64
+    mmd_scale_by_dim: bool = True
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How to train: epochs, batch size, early stopping (None = off), seed, device."""
+
+    epochs: int = 750
+    batch_size: int = 40
+    patience: int | None = None
+    seed: int = 0
+    device: str = "cpu"
+    progress: bool = False
+    desc: str = ""
+
+
+@dataclass
+class TrainResult:
+    """Outcome of one training run.
+
+    model: best checkpoint (by validation loss; by training loss without a
+    validation set) on the CPU in eval mode. status: ``"done"`` or
+    ``"failed"`` (then ``reason`` says why). history: one dict per epoch and
+    split (``epoch, split, loss, recon, mmd, cel``; NaN for absent terms).
+    """
+
+    model: nn.Module
+    status: str
+    reason: str
+    best_epoch: int
+    best_val_loss: float
+    history: list[dict] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def limit_threads(n: int) -> int:
+    """Use ``n`` intra-op CPU threads in this process; returns the previous count."""
+    if n < 1:
+        raise ValueError(f"limit_threads: n must be >= 1; got {n}")
+    prev = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        torch.set_num_interop_threads(int(n))
+    except RuntimeError:  # only settable before the first parallel region
+        pass
+    return prev
+
+
+def resolve_device(device: str | torch.device) -> torch.device:
+    """``"cpu"``/``"cuda"``/``"cuda:i"`` -> device; ValueError if CUDA is absent."""
+    dev = torch.device(device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device={device!r} was asked for but CUDA is not available")
+    if dev.type not in ("cpu", "cuda"):
+        raise ValueError(f"device must be 'cpu' or 'cuda[:i]'; got {device!r}")
+    return dev
+
+
+# ------------------------------------------------------------------ helpers
+_TERMS = ("loss", "recon", "mmd", "cel")
+
+
+class _DeviceSet:
+    """A SequenceSet as time-major tensors on a device."""
+
+    def __init__(self, data: SequenceSet, device: torch.device, need_targets: bool):
+        if need_targets and data.targets is None:
+            raise ValueError("this model needs per-frame targets; SequenceSet.targets is None")
+        self.x = torch.from_numpy(np.ascontiguousarray(data.x.transpose(1, 0, 2))).to(device)
+        self.mask = torch.from_numpy(np.ascontiguousarray(data.mask.T)).to(device)
+        self.y = None
+        if need_targets:
+            self.y = torch.from_numpy(np.ascontiguousarray(data.targets.T)).to(device)
+        self.lengths = data.lengths
+        self.n = data.n_seq
+
+    def batch(self, idx: np.ndarray):
+        t = int(self.lengths[idx].max()) if len(idx) else 0
+        t = max(t, 1)
+        ii = torch.from_numpy(idx).to(self.x.device)
+        xb = self.x[:t].index_select(1, ii)
+        mb = self.mask[:t].index_select(1, ii)
+        yb = None if self.y is None else self.y[:t].index_select(1, ii)
+        return xb, mb, yb
+
+
+def _check_weights(class_weights, n_classes: int, device) -> torch.Tensor | None:
+    if class_weights is None:
+        return None
+    w = np.asarray(class_weights, dtype=np.float32)
+    if w.shape != (n_classes,) or not np.isfinite(w).all() or (w < 0).any():
+        raise ValueError(f"class_weights must be ({n_classes},) finite and >= 0; got shape "
+                         f"{w.shape}")
+    return torch.from_numpy(w).to(device)
+
+
+def _check_targets(data: SequenceSet | None, n_classes: int, name: str) -> None:
+    if data is None:
+        return
+    if data.targets is None:
+        raise ValueError(f"{name}.targets is None but n_classes={n_classes} needs targets")
+    hi = int(data.targets[data.mask].max()) if data.mask.any() else 0
+    if hi >= n_classes:
+        raise ValueError(f"{name}.targets has class {hi} >= n_classes={n_classes}")
+
+
+@torch.no_grad()
+def _evaluate(model: nn.Module, ds: _DeviceSet, weights, seed: int = 0) -> dict[str, float]:
+    """Deterministic pass (eval mode; RWAE: z = mu, seeded prior samples)."""
+    was = model.training
+    model.eval()
+    gen = torch.Generator(device=ds.x.device)
+    gen.manual_seed(seed)
+    sums = dict.fromkeys(_TERMS, 0.0)
+    n_frames = 0.0
+    correct = 0.0
+    try:
+        for start in range(0, ds.n, EVAL_CHUNK):
+            idx = np.arange(start, min(ds.n, start + EVAL_CHUNK))
+            xb, mb, yb = ds.batch(idx)
+            terms, out = model.compute_loss_tm(xb, mb, yb, weights, sample=False,
+                                               prior_eps_generator=gen)
+            nv = float(mb.sum())
+            n_frames += nv
+            for k, v in terms.items():
+                sums[k] += float(v) * nv
+            if "logits" in out and yb is not None:
+                correct += float(((out["logits"].argmax(-1) == yb) & mb).sum())
+    finally:
+        model.train(was)
+    n = max(n_frames, 1.0)
+    res = {k: (sums[k] / n if k in terms else math.nan) for k in _TERMS}
+    res["accuracy"] = correct / n if "logits" in out else math.nan
+    return res
+
+
+def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: float,
+         cfg: TrainConfig, dev: torch.device, weights, need_targets: bool,
+         kind: str) -> TrainResult:
+    t0 = time.perf_counter()
+    tr = _DeviceSet(train, dev, need_targets)
+    va = None if val is None else _DeviceSet(val, dev, need_targets)
+    opt = torch.optim.Adam(model.parameters(), lr=lr, **_adam_kwargs(dev))
+    shuffle = np.random.default_rng(cfg.seed + 1)  # explicit, independent of torch's stream
+    history: list[dict] = []
+    best_state = None
+    best_epoch, best_loss, since_best = -1, math.inf, 0
+    status, reason = "done", ""
+    bar = tqdm(range(cfg.epochs), desc=cfg.desc or kind, disable=not cfg.progress,
+               leave=False, dynamic_ncols=True)
+    for epoch in bar:
+        model.train()
+        perm = shuffle.permutation(tr.n)
+        acc = None
+        n_frames = 0.0
+        for start in range(0, tr.n, cfg.batch_size):
+            xb, mb, yb = tr.batch(perm[start:start + cfg.batch_size])
+            terms, _ = model.compute_loss_tm(xb, mb, yb, weights)
+            loss = terms["loss"]
+            if not bool(torch.isfinite(loss)):
+                status, reason = "failed", (f"non-finite training loss ({float(loss.detach())}) at "
+                                            f"epoch {epoch}, batch {start // cfg.batch_size}")
+                break
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            nv = mb.sum()
+            vec = torch.stack([terms[k].detach() for k in _TERMS if k in terms]) * nv
+            acc = vec if acc is None else acc + vec
+            n_frames += float(nv)
+        if status == "failed":
+            break
+        present = [k for k in _TERMS if k in terms]
+        tr_vals = dict(zip(present, (acc / max(n_frames, 1.0)).tolist()))
+        history.append({"epoch": epoch, "split": "train",
+                        **{k: tr_vals.get(k, math.nan) for k in _TERMS}})
+        if va is not None:
+            ev = _evaluate(model, va, weights)
+            history.append({"epoch": epoch, "split": "val", **{k: ev[k] for k in _TERMS}})
+            score = ev["loss"]
+        else:
+            score = tr_vals["loss"]
+        if not math.isfinite(score):
+            status, reason = "failed", f"non-finite validation loss ({score}) at epoch {epoch}"
+            break
+        if score < best_loss:
+            best_loss, best_epoch, since_best = score, epoch, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            since_best += 1
+        bar.set_postfix(loss=f"{tr_vals['loss']:.4f}", val=f"{score:.4f}", best=best_epoch)
+        if cfg.patience is not None and since_best > cfg.patience:
+            log.info("%s: early stop at epoch %d (best %d, %.5f)", kind, epoch, best_epoch,
+                     best_loss)
+            break
+    bar.close()
+    if best_state is not None:
+        model.load_state_dict(best_state)
+    model = model.cpu().eval()
+    seconds = time.perf_counter() - t0
+    if status == "failed":
+        log.warning("%s failed: %s", kind, reason)
+    else:
+        log.info("%s: best epoch %d, loss %.5f, %.1f s", kind, best_epoch, best_loss, seconds)
+    return TrainResult(model=model, status=status, reason=reason, best_epoch=best_epoch,
+                       best_val_loss=float(best_loss), history=history, seconds=seconds)
+
+
+def _adam_kwargs(dev: torch.device) -> dict:
+    # The fused kernel is one call per step instead of ~10 small ops per
+    # parameter (bench: see regen_bench.bench.train); numerically Adam.
+    return {"fused": True}
+
+
+def _validate_common(train: SequenceSet, val: SequenceSet | None, cfg: TrainConfig) -> None:
+    if not isinstance(train, SequenceSet):
+        raise ValueError(f"train must be a SequenceSet; got {type(train).__name__}")
+    if val is not None and val.n_dofs != train.n_dofs:
+        raise ValueError(f"val has {val.n_dofs} DOFs, train has {train.n_dofs}")
+    if cfg.epochs < 1 or cfg.batch_size < 1:
+        raise ValueError(f"epochs and batch_size must be >= 1; got {cfg.epochs}, "
+                         f"{cfg.batch_size}")
+    if cfg.patience is not None and cfg.patience < 0:
+        raise ValueError(f"patience must be None or >= 0; got {cfg.patience}")
+
+
+def _fork_rng(dev: torch.device):
+    devices = [dev.index or 0] if dev.type == "cuda" else []
+    return torch.random.fork_rng(devices=devices, device_type="cuda")
+
+
+# -------------------------------------------------------------- public API
+def train_rwae(train: SequenceSet, val: SequenceSet | None, params: NetParams = NetParams(),
+               cfg: TrainConfig = TrainConfig(), n_classes: int = 0,
+               class_weights=None) -> TrainResult:
+    """Train a simplified RWAE (``n_classes=0``) or an MTL RWAE (K classes).
+
+    train/val: SequenceSets of ``(n_seq, T_max, D)`` frames (both agents'
+    sequences for one shared encoder); targets needed when ``n_classes > 0``.
+    class_weights: ``(K,)`` CEL weights (inverse class frequency for SegW)
+    or None (= 1). The loss is eq. 3.2 averaged over valid frames.
+    """
+    _validate_common(train, val, cfg)
+    if n_classes < 0 or n_classes == 1:
+        raise ValueError(f"n_classes must be 0 (plain RWAE) or >= 2; got {n_classes}")
+    if n_classes:
+        _check_targets(train, n_classes, "train")
+        _check_targets(val, n_classes, "val")
+    dev = resolve_device(cfg.device)
+    weights = _check_weights(class_weights, n_classes, dev) if n_classes else None
+    with _fork_rng(dev):
+        torch.manual_seed(cfg.seed)
+        model = RWAE(train.n_dofs, params.latent_dim, params.hidden, n_classes, params.dropout,
+                     params.lam, params.mmd_scale_by_dim).to(dev)
+        return _fit(model, train, val, params.lr, cfg, dev, weights, n_classes > 0,
+                    "mtl_rwae" if n_classes else "rwae")
+
+
+def train_classifier(train: SequenceSet, val: SequenceSet | None, params: NetParams = NetParams(),
+                     cfg: TrainConfig = TrainConfig(), n_classes: int = 2,
+                     class_weights=None) -> TrainResult:
+    """Train the separate LSTM classifier on ``(n_seq, T_max, D)`` frames.
+
+    Uses ``params.lr``, ``params.dropout`` and ``params.hidden``; the loss
+    (and ``best_val_loss``) is the weighted CEL averaged over valid frames.
+    """
+    _validate_common(train, val, cfg)
+    if n_classes < 2:
+        raise ValueError(f"n_classes must be >= 2; got {n_classes}")
+    _check_targets(train, n_classes, "train")
+    _check_targets(val, n_classes, "val")
+    dev = resolve_device(cfg.device)
+    weights = _check_weights(class_weights, n_classes, dev)
+    with _fork_rng(dev):
+        torch.manual_seed(cfg.seed)
+        model = Classifier(train.n_dofs, n_classes, params.hidden, params.dropout).to(dev)
+        return _fit(model, train, val, params.lr, cfg, dev, weights, True, "classifier")
+
+
+def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None) -> dict[str, float]:
+    """Deterministic metrics of an RWAE on a set (eval mode, z = mu).
+
+    Returns ``loss`` (eq. 3.2 per valid frame, with ``class_weights``),
+    ``recon_mse`` (per DOF and frame), ``mmd`` (encoder means vs seeded prior
+    samples), ``cel`` (with ``class_weights``; NaN without a head) and
+    ``accuracy`` (per frame; NaN without a head).
+    """
+    if not isinstance(model, RWAE):
+        raise ValueError(f"evaluate_rwae expects an RWAE; got {type(model).__name__}")
+    if data.n_dofs != model.n_dofs:
+        raise ValueError(f"data has {data.n_dofs} DOFs, the model expects {model.n_dofs}")
+    dev = next(model.parameters()).device
+    if model.n_classes:
+        _check_targets(data, model.n_classes, "data")
+    weights = _check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
+    ev = _evaluate(model, _DeviceSet(data, dev, model.n_classes > 0), weights)
+    return {"loss": ev["loss"], "recon_mse": ev["recon"], "mmd": ev["mmd"], "cel": ev["cel"],
+            "accuracy": ev["accuracy"]}
+
+
+def evaluate_classifier(model: Classifier, data: SequenceSet,
+                        class_weights=None) -> dict[str, float]:
+    """Classifier metrics: ``loss`` (= ``cel``, weighted) and per-frame ``accuracy``."""
+    if not isinstance(model, Classifier):
+        raise ValueError(f"evaluate_classifier expects a Classifier; got {type(model).__name__}")
+    if data.n_dofs != model.n_dofs:
+        raise ValueError(f"data has {data.n_dofs} DOFs, the model expects {model.n_dofs}")
+    _check_targets(data, model.n_classes, "data")
+    dev = next(model.parameters()).device
+    weights = _check_weights(class_weights, model.n_classes, dev)
+    ev = _evaluate(model, _DeviceSet(data, dev, True), weights)
+    return {"loss": ev["loss"], "cel": ev["cel"], "accuracy": ev["accuracy"]}
