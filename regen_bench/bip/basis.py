@@ -188,3 +188,12 @@ def make_basis(kind: str, degree: int, scale: float | None = None, start: float 
     if cls is PolynomialBasis:
         return PolynomialBasis(degree)
     return cls(degree, scale=0.02 if scale is None else scale, start=start, end=end)
+
+
+# the implementations share the interface's docstrings (with shapes)
+for _cls in (GaussianBasis, SigmoidalBasis, PolynomialBasis):
+    for _name in ("values", "derivatives", "evaluate"):
+        _f = _cls.__dict__.get(_name)
+        if _f is not None and not _f.__doc__:
+            _f.__doc__ = getattr(BasisModel, _name).__doc__
+del _cls, _name, _f
