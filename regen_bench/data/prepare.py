@@ -1,0 +1,224 @@
+"""``prepare_dataset``: everything the benchmark needs at the target rate.
+
+Order (thesis 4.1, 4.2.1, 3.2.1): select DOFs -> source-rate segments
+(annotations or label file) -> resample to ``target_fps`` (segments mapped
+by time) -> train/test split (the dataset's own, else stratified and grouped)
+-> per-agent standard scores fitted on the training recordings only ->
+ZCV segments on the normalised data when needed -> per-frame targets and
+class weights for the setting -> stratified k folds of the training part.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DataError
+from .preprocess import Normalizer, pad_sequences, resample_dataset, select_dofs, split_train_test, stratified_kfold
+from .types import InteractionDataset, Segment
+
+__all__ = ["SETTINGS", "SEGMENT_SOURCES", "PreparedData", "prepare_dataset"]
+
+logger = logging.getLogger(__name__)
+
+SETTINGS = ("seg", "segw", "noseg")
+SEGMENT_SOURCES = ("auto", "annotations", "zcv")
+
+
+@dataclass(frozen=True)
+class PreparedData:
+    """A dataset ready for training, everything at ``fps`` (the target rate).
+
+    observed, controlled: per recording ``(T_i, D_o)``, ``(T_i, D_c)``,
+    z-scored with ``norm_observed`` / ``norm_controlled`` (training statistics).
+    raw_observed, raw_controlled: the same frames before normalisation.
+    targets: per recording ``(T_i,)`` int64 class of each frame in the
+    setting's class space (``class_names``; NoSeg: interactions, Seg/SegW:
+    segments); class_cyclic ``(K,)`` bools; class_weights ``(K,)`` (SegW:
+    inverse training-frame frequency, mean over present classes 1, absent 0;
+    Seg/NoSeg: ones). segments: per recording, contiguous ``Segment``s in the
+    class space (NoSeg: one covering the recording). interaction ``(R,)``.
+    train_idx, test_idx: recording indices; folds: ``(fit_idx, val_idx)``
+    pairs drawn from ``train_idx``.
+    """
+
+    observed: tuple
+    controlled: tuple
+    raw_observed: tuple
+    raw_controlled: tuple
+    targets: tuple
+    class_names: tuple
+    class_cyclic: tuple
+    class_weights: np.ndarray
+    segments: tuple
+    interaction: np.ndarray
+    interaction_names: tuple
+    train_idx: np.ndarray
+    test_idx: np.ndarray
+    folds: tuple
+    norm_observed: Normalizer
+    norm_controlled: Normalizer
+    fps: float
+    setting: str
+    dof_names_observed: tuple
+    dof_names_controlled: tuple
+    fingerprint: str
+    segment_source: str = ""
+    recording_names: tuple = ()
+
+    @property
+    def n_recordings(self) -> int:
+        return len(self.observed)
+
+    @property
+    def n_classes(self) -> int:
+        return len(self.class_names)
+
+    def subset_arrays(self, idx, raw: bool = False) -> tuple[list, list, list]:
+        """Observed, controlled and target arrays of the recordings ``idx`` (lists, copies)."""
+        obs = self.raw_observed if raw else self.observed
+        ctl = self.raw_controlled if raw else self.controlled
+        idx = [int(i) for i in np.asarray(idx).ravel()]
+        return [obs[i].copy() for i in idx], [ctl[i].copy() for i in idx], [self.targets[i].copy() for i in idx]
+
+    def padded(self, idx, pad_target: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Padded batch of recordings ``idx``: observed ``(n, T_max, D_o)``, controlled
+        ``(n, T_max, D_c)``, targets ``(n, T_max)`` (``pad_target`` on padding), mask ``(n, T_max)``."""
+        obs, ctl, tgt = self.subset_arrays(idx)
+        bo, mask = pad_sequences(obs)
+        bc, _ = pad_sequences(ctl)
+        bt, _ = pad_sequences(tgt, pad_value=pad_target)
+        return bo, bc, bt, mask
+
+
+def _fingerprint(ds: InteractionDataset, args: dict, label_file) -> str:
+    h = hashlib.sha256(ds.fingerprint().encode())
+    h.update(json.dumps(args, sort_keys=True, default=str).encode())
+    if label_file is not None:
+        h.update(Path(label_file).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: float = 5.0,
+                    test_fraction: float = 0.2, n_folds: int = 3, seed: int = 0,
+                    zcv_threshold: float | None = None, segment_source: str = "auto", label_file=None,
+                    observed_dofs=None, controlled_dofs=None) -> PreparedData:
+    """Resample, split, normalise, segment and label a dataset for one setting.
+
+    setting: ``"seg"``, ``"segw"`` or ``"noseg"``. target_fps: output rate.
+    test_fraction, seed: the split when the dataset has none (stratified by
+    interaction, grouped by ``Recording.group`` where every recording has one);
+    n_folds: stratified folds of the training part (0: none).
+    zcv_threshold: ZCV threshold in normalised units per target-rate step
+    (default ``DEFAULT_ZCV_THRESHOLD``). segment_source: ``"auto"`` (label
+    file if given, else annotations if every recording has them, else ZCV +
+    structure rule), ``"annotations"`` (label file or annotations, error if
+    neither) or ``"zcv"``. label_file: CSV of segments at the source rate.
+    observed_dofs, controlled_dofs: DOF names or indices to keep (None: all).
+    """
+    from regen_bench.segmentation import (DEFAULT_ZCV_THRESHOLD, class_weights, find_zcv_boundaries,
+                                          frame_targets, label_by_structure, read_label_file,
+                                          split_at_boundaries)
+    from .vocabulary import SEGMENT_CYCLIC, SEGMENT_NAMES
+
+    if setting not in SETTINGS:
+        raise ValueError(f"setting: expected one of {SETTINGS}, got {setting!r}")
+    if segment_source not in SEGMENT_SOURCES:
+        raise ValueError(f"segment_source: expected one of {SEGMENT_SOURCES}, got {segment_source!r}")
+    if segment_source == "zcv" and label_file is not None:
+        raise ValueError("label_file: given together with segment_source='zcv'; use 'auto' or 'annotations'")
+    if not (isinstance(target_fps, (int, float)) and target_fps > 0):
+        raise ValueError(f"target_fps: expected a positive number, got {target_fps!r}")
+    if int(n_folds) != n_folds or n_folds < 0 or n_folds == 1:
+        raise ValueError(f"n_folds: expected 0 or an integer >= 2, got {n_folds!r}")
+    threshold = DEFAULT_ZCV_THRESHOLD if zcv_threshold is None else float(zcv_threshold)
+    if not threshold > 0:
+        raise ValueError(f"zcv_threshold: expected a positive number, got {zcv_threshold!r}")
+    args = dict(setting=setting, target_fps=float(target_fps), test_fraction=float(test_fraction),
+                n_folds=int(n_folds), seed=int(seed), zcv_threshold=threshold, segment_source=segment_source,
+                observed_dofs=observed_dofs, controlled_dofs=controlled_dofs)
+
+    work = select_dofs(ds, observed_dofs, controlled_dofs)
+    seg_names, seg_cyclic = tuple(work.segment_names), tuple(work.segment_cyclic)
+    use_zcv = False
+    source_used = "none"
+    if setting != "noseg":
+        if label_file is not None:
+            per_rec, seg_names, seg_cyclic = read_label_file(
+                label_file, [r.name for r in work.recordings], [r.n_steps for r in work.recordings],
+                work.segment_names or None)
+            empty = [work.recordings[i].name for i, s in enumerate(per_rec) if not s]
+            if empty:
+                raise DataError(f"{label_file}: no segments for recording(s) {empty[:5]}")
+            work = work.with_recordings(replace(r, segments=s) for r, s in zip(work.recordings, per_rec))
+            source_used = "label_file"
+        elif segment_source != "zcv" and work.recordings and all(r.segments for r in work.recordings):
+            source_used = "annotations"
+        elif segment_source == "annotations":
+            raise ValueError(f"segment_source='annotations': dataset {work.source!r} has no segment "
+                             "annotations on every recording and no label_file was given")
+        else:
+            use_zcv = True
+            source_used = "zcv"
+            seg_names, seg_cyclic = SEGMENT_NAMES, SEGMENT_CYCLIC
+
+    src_fps = work.fps
+    work = resample_dataset(work, float(target_fps))
+    recs = work.recordings
+    short = [r.name for r in recs if r.n_steps < 2]
+    if short:
+        raise DataError(f"{ds.source}: recording(s) {short[:5]} shorter than 2 frames at {target_fps} Hz")
+    labels = np.array([r.label for r in recs], dtype=np.int64)
+    splits = [r.split for r in recs]
+    groups = [r.group for r in recs]
+    ss = np.random.SeedSequence(int(seed))
+    rng_split, rng_folds = (np.random.default_rng(s) for s in ss.spawn(2))
+    train_idx, test_idx = split_train_test(
+        labels, test_fraction, rng_split,
+        groups=np.array(groups) if all(g is not None for g in groups) else None,
+        split=splits if all(s is not None for s in splits) else None)
+    folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds) if n_folds else ()
+
+    norm_o = Normalizer.fit([recs[i].observed for i in train_idx])
+    norm_c = Normalizer.fit([recs[i].controlled for i in train_idx])
+    obs = tuple(norm_o.transform(r.observed) for r in recs)
+    ctl = tuple(norm_c.transform(r.controlled) for r in recs)
+
+    if setting == "noseg":
+        segments = tuple((Segment(0, r.n_steps, r.label),) for r in recs)
+        class_names, class_cyclic = tuple(work.label_names), tuple(False for _ in work.label_names)
+    else:
+        if use_zcv:
+            segments = []
+            for r, o, c in zip(recs, obs, ctl):
+                b = find_zcv_boundaries(np.concatenate([o, c], axis=1), threshold)
+                pieces = split_at_boundaries(r.n_steps, b)
+                segments.append(label_by_structure(pieces, work.label_names[r.label], seg_names, seg_cyclic))
+            segments = tuple(segments)
+        else:
+            segments = tuple(r.segments for r in recs)
+        class_names, class_cyclic = seg_names, tuple(bool(c) for c in seg_cyclic)
+    targets = tuple(frame_targets(s, r.n_steps) for s, r in zip(segments, recs))
+    if setting == "segw":
+        weights = class_weights([targets[i] for i in train_idx], len(class_names))
+    else:
+        weights = np.ones(len(class_names))
+    names = work.dof_names or tuple(f"dof_{i}" for i in range(work.observed_dims + work.controlled_dims))
+    d_o = work.observed_dims
+    logger.info("prepared %s: %d recordings at %.3g Hz (from %.3g Hz), setting %s, segments from %s",
+                ds.source, len(recs), target_fps, src_fps, setting, source_used)
+    return PreparedData(
+        observed=obs, controlled=ctl,
+        raw_observed=tuple(r.observed for r in recs), raw_controlled=tuple(r.controlled for r in recs),
+        targets=targets, class_names=tuple(class_names), class_cyclic=class_cyclic, class_weights=weights,
+        segments=segments, interaction=labels, interaction_names=tuple(work.label_names),
+        train_idx=train_idx, test_idx=test_idx, folds=folds, norm_observed=norm_o, norm_controlled=norm_c,
+        fps=float(target_fps), setting=setting, dof_names_observed=tuple(names[:d_o]),
+        dof_names_controlled=tuple(names[d_o:]), fingerprint=_fingerprint(ds, args, label_file),
+        segment_source=source_used, recording_names=tuple(r.name for r in recs),
+    )
