@@ -45,8 +45,9 @@ def _basis_specs(library: PrimitiveLibrary):
             out.append(None)
             continue
         b = p.basis
-        kind = type(b).__name__.replace("Basis", "").lower()
-        out.append([kind, int(b.degree), None if getattr(b, "scale", None) is None else float(b.scale)])
+        scale = getattr(b, "scale", None)
+        out.append([b.kind, int(b.degree), None if scale is None else float(scale),
+                    float(getattr(b, "start", 0.0)), float(getattr(b, "end", 1.01))])
     return out
 
 
@@ -70,8 +71,8 @@ def load_library(directory: Path) -> PrimitiveLibrary:
             continue
         demos = [arrays[f"c{k}_d{i}"] for i in range(meta["n_demos"][k])]
         n_dofs = demos[0].shape[1]
-        kind, deg, scale = spec
-        basis = make_basis(kind, degree=deg, scale=scale) if scale is not None else make_basis(kind, degree=deg)
+        kind, deg, scale, start, end = spec
+        basis = make_basis(kind, degree=deg, scale=scale, start=start, end=end)
         prims.append(fit_primitive(demos, basis, phase_offsets=[tuple(o) for o in meta["offsets"][k]],
                                    cyclic=bool(meta["cyclic"][k])))
     return PrimitiveLibrary(primitives=tuple(prims), class_names=tuple(meta["class_names"]),

@@ -109,13 +109,15 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
         n_dofs = d[0].shape[1]
         cands = [(str(t), int(deg), None if s is None else float(s)) for t, deg, s in config.candidates]
         if len(cands) > 1:
-            basis, table = select_basis(d, candidates=cands, criterion=config.criterion)
+            basis, table = select_basis(d, candidates=cands, criterion=config.criterion,
+                                        phase_offsets=list(offsets[k]))
             for row in table:
-                selection.append({"class": name, **{kk: (vv if isinstance(vv, (int, float, str)) or vv is None else str(vv))
-                                                     for kk, vv in dict(row).items()}})
+                selection.append({"class": name, "kind": row.kind, "degree": int(row.degree),
+                                  "scale": float(row.scale), "aic": float(row.aic), "bic": float(row.bic),
+                                  "mse": float(np.mean(row.mse))})
         else:
             t, deg, s = cands[0]
-            basis = make_basis(t, degree=deg, scale=s) if s is not None else make_basis(t, degree=deg)
+            basis = make_basis(t, degree=deg, scale=s)
         prim = fit_primitive(d, basis, phase_offsets=list(offsets[k]), cyclic=bool(cyclic[k]))
         prims.append(prim)
         choices.append(_describe_basis(basis))
@@ -128,7 +130,6 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
 
 
 def _describe_basis(basis) -> str:
-    name = type(basis).__name__.replace("Basis", "").lower()
     deg = getattr(basis, "degree", None)
     scale = getattr(basis, "scale", None)
-    return f"{name}({deg}{'' if scale is None else f', {scale:g}'})"
+    return f"{basis.kind}({deg}{'' if scale is None else f', {scale:g}'})"
