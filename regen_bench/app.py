@@ -255,7 +255,8 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         recon = float("nan")
         if kind != "cl":
             xs = [prep.observed[i] for i in test] + [prep.controlled[i] for i in test]
-            recon = float(evaluate_rwae(nets["rwae"], SequenceSet.from_sequences(xs))["recon_mse"])
+            ys = [prep.targets[i] for i in test] * 2
+            recon = float(evaluate_rwae(nets["rwae"], SequenceSet.from_sequences(xs, ys))["recon_mse"])
         net_m, cm, scores = evaluate_networks(probs, [prep.targets[i] for i in test], prep.class_names, recon)
         for metric, value in net_m.items():
             metric_rows.append(_row(spec, s, "4.3", "nn", metric, value))
@@ -440,11 +441,11 @@ def _zcv_threshold(spec: CellSpec) -> float:
 
 def _zcv_frame(sig) -> pd.DataFrame:
     """Figure 3.2 signals as a tidy frame: t, position, velocity, threshold, event."""
-    pos = np.asarray(sig["position"] if isinstance(sig, dict) else sig.position)
-    vel = np.asarray(sig["velocity"] if isinstance(sig, dict) else sig.velocity)
-    thr = float(sig["threshold"] if isinstance(sig, dict) else sig.threshold)
-    enter = np.asarray(sig["enter"] if isinstance(sig, dict) else sig.enter, dtype=int)
-    exit_ = np.asarray(sig["exit"] if isinstance(sig, dict) else sig.exit, dtype=int)
+    pos = np.asarray(sig.position)
+    vel = np.asarray(sig.velocity)
+    thr = float(sig.threshold)
+    enter = np.asarray(sig.entries, dtype=int)
+    exit_ = np.asarray(sig.exits, dtype=int)
     n = min(len(pos), len(vel))
     event = np.array([""] * n, dtype=object)
     event[enter[enter < n]] = "enter"
