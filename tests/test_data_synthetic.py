@@ -1,0 +1,85 @@
+import time
+
+import numpy as np
+
+from regen_bench.data import (INTERACTION_NAMES, SEGMENT_NAMES, dof_names, generate_synthetic, joint_names,
+                              skeleton_edges)
+from regen_bench.data.synthetic import pose_arm, solve_arm_angles
+
+from _data_helpers import synthetic
+
+
+def test_default_set_shapes_and_balance():
+    ds = synthetic()
+    assert len(ds.recordings) == 192 and ds.fps == 40.0
+    assert ds.observed_dims == 45 and ds.controlled_dims == 45
+    assert ds.label_names == INTERACTION_NAMES and ds.segment_names == SEGMENT_NAMES
+    assert np.bincount([r.label for r in ds.recordings]).tolist() == [48] * 4
+    assert len(ds.dof_names) == 90 and ds.dof_names[:3] == ("Hips_x", "Hips_y", "Hips_z")
+    for r in ds.recordings:
+        assert r.observed.shape == r.controlled.shape and r.observed.dtype == np.float64
+        assert np.all(np.isfinite(r.observed)) and np.all(np.isfinite(r.controlled))
+        assert r.group is not None
+
+
+def test_generation_is_fast_and_deterministic():
+    t0 = time.perf_counter()
+    a = generate_synthetic(seed=3, n_recordings=192)
+    assert time.perf_counter() - t0 < 5.0
+    b = generate_synthetic(seed=3, n_recordings=16)
+    assert a.recordings[5].observed.tobytes() == b.recordings[5].observed.tobytes()
+    assert a.recordings[:16] and a.fingerprint() != synthetic().fingerprint()
+    assert generate_synthetic(seed=3, n_recordings=16).fingerprint() == b.fingerprint()
+
+
+def test_segments_follow_the_interaction_structure():
+    ds = synthetic()
+    init = {"wave": "raise", "handshake": "reach", "rocket": "reach", "parachute": "reach"}
+    main = {"wave": "wave", "handshake": "shake", "rocket": "rocket", "parachute": "parachute"}
+    n_incomplete = 0
+    for r in ds.recordings:
+        segs = r.segments
+        assert segs[0].start == 0 and segs[-1].stop == r.n_steps
+        assert all(a.stop == b.start for a, b in zip(segs[:-1], segs[1:]))
+        assert all(s.n_steps > 0 for s in segs)
+        names = [ds.segment_names[s.label] for s in segs]
+        inter = ds.label_names[r.label]
+        assert names[0] == init[inter] and names[-1] == "return"
+        assert set(names[1:-1]) == {main[inter]}
+        n_main = len(names) - 2
+        assert (n_main == 1) if inter == "rocket" else (1 <= n_main <= 4)
+        for s in segs[1:-1]:
+            n_incomplete += not s.complete
+            if not s.complete:
+                assert ds.segment_cyclic[s.label] and s.missing in ("first", "last")
+    assert n_incomplete > 10
+
+
+def test_skeleton_is_rigid_and_hands_meet_in_a_handshake():
+    ds = synthetic()
+    edges = skeleton_edges()
+    assert len(edges) == 14 and len(joint_names()) == 15 and len(dof_names()) == 45
+    r = next(r for r in ds.recordings if ds.label_names[r.label] == "handshake")
+    pts = r.observed.reshape(r.n_steps, 15, 3)
+    lengths = np.stack([np.linalg.norm(pts[:, a] - pts[:, b], axis=1) for a, b in edges], axis=1)
+    assert np.all(lengths.std(axis=0) < 0.006)  # only the 1.5 mm sensor noise changes bone lengths
+    # during the shake both wrists hold hands: about two hand lengths apart
+    hands = np.linalg.norm(pts[:, 14] - r.controlled.reshape(r.n_steps, 15, 3)[:, 14], axis=1)
+    mid = r.segments[1]
+    assert np.all(hands[mid.start + 2: mid.stop - 2] < 0.25)
+    assert hands[0] > 0.6
+    # people stand about 1 m apart, upright
+    assert 0.7 < abs(r.controlled[0, 0] - r.observed[0, 0]) < 1.25
+    assert np.all(pts[:, 10, 2] > pts[:, 0, 2])
+
+
+def test_arm_inverse_and_forward_kinematics_agree():
+    rng = np.random.default_rng(0)
+    shoulder = rng.normal(size=(50, 3))
+    target = shoulder + rng.normal(size=(50, 3)) * 0.2
+    ang = solve_arm_angles(shoulder, target, 0.3, 0.25, np.array([-0.4, -0.7, -1.0]))
+    elbow, wrist = pose_arm(shoulder, ang, 0.3, 0.25)
+    assert np.allclose(np.linalg.norm(elbow - shoulder, axis=1), 0.3)
+    assert np.allclose(np.linalg.norm(wrist - elbow, axis=1), 0.25)
+    reach = np.linalg.norm(target - shoulder, axis=1) < 0.54
+    assert np.allclose(wrist[reach], target[reach], atol=1e-9)
