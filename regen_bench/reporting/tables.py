@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import math
+import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -479,6 +480,27 @@ def thesis_comparison(summary: pd.DataFrame, configs: pd.DataFrame, thesis: pd.D
                           row["metric"], row["value"], ours,
                           f"{_round(diff):+.{DECIMALS}f}" if math.isfinite(diff) else "-",
                           row["source"]])
+    # configurations the thesis does not have: our numbers for the same metrics, no thesis value
+    published = set(zip(thesis["model"], thesis["segmentation"]))
+    metric_keys = list(dict.fromkeys(zip(thesis["table"], thesis["classification"], thesis["metric"])))
+    for _, cfg in configs.iterrows():
+        if (cfg["model"], cfg["segmentation"]) in published:
+            continue
+        label = [model_label(cfg["model"]), segmentation_label(cfg["segmentation"])]
+        keys = metric_keys if cfg["status"] == "done" else [("", "", "")]
+        for table, classification, metric in keys:
+            key = tuple(str(cfg[k]) for k in config_key_columns) + (table, classification, metric)
+            mean, std, n = lookup.get(key, (math.nan, math.nan, 0))
+            state = _status_text(cfg)
+            rows_data.append({"table": table, "model": cfg["model"], "segmentation": cfg["segmentation"],
+                              "classification": classification, "metric": metric, "thesis": "",
+                              "ours_mean": _round(mean) if math.isfinite(mean) else math.nan,
+                              "ours_std": _round(std) if n > 1 and math.isfinite(std) else math.nan,
+                              "n_seeds": n, "difference": math.nan, "status": state,
+                              "source": "not in the thesis"})
+            ours = format_value(mean, std, n) if cfg["status"] == "done" else state
+            rows_text.append([table, *label, "NN" if classification == "nn" else classification,
+                              metric, "-", ours, "-", "not in the thesis"])
     cols = ["Table", "Model", "Segmentation", "Classification", "Metric", "Thesis", "Ours",
             "Ours − thesis", "Source"]
     text = pd.DataFrame(rows_text, columns=cols)
@@ -573,10 +595,17 @@ def to_html(table: Table) -> str:
     return f"<table>\n<thead>{head}</thead>\n<tbody>\n" + "\n".join(body) + "\n</tbody>\n</table>"
 
 
+def write_text(path: str | Path, text: str) -> Path:
+    """Atomic write (never torn), then world-readable like any other report file."""
+    path = atomic_write_text(path, text)
+    os.chmod(path, 0o644)
+    return path
+
+
 def write_table(table: Table, out_dir: str | Path) -> list[Path]:
     """Write ``<name>.csv``, ``.md`` and ``.tex`` (deterministic bytes); return the paths."""
     out_dir = Path(out_dir)
     csv = table.data.to_csv(index=False, lineterminator="\n", float_format=f"%.{DECIMALS}f")
-    return [atomic_write_text(out_dir / f"{table.name}.csv", csv),
-            atomic_write_text(out_dir / f"{table.name}.md", to_markdown(table)),
-            atomic_write_text(out_dir / f"{table.name}.tex", to_latex(table))]
+    return [write_text(out_dir / f"{table.name}.csv", csv),
+            write_text(out_dir / f"{table.name}.md", to_markdown(table)),
+            write_text(out_dir / f"{table.name}.tex", to_latex(table))]

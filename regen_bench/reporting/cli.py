@@ -1,0 +1,266 @@
+"""``regen-report``: tables and figures from tidy results, no training code involved.
+
+    regen-report [RESULTS_DIR ...] [--out report/] [--no-animations] [--tables-only]
+                 [--max-frames N] [-v]
+
+Reads every cell (a folder with ``status.json``) under the given results
+folders (default ``results/``) and writes ``tables/``, ``figures/``,
+``animations/``, ``index.md`` and ``index.html`` under ``--out``. Exit
+status 2 with one line on stderr when the records cannot be reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import pandas as pd
+
+from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
+from regen_bench.reporting.index import Artifact, write_index
+from regen_bench.tracking.records import RecordError
+
+__all__ = ["main", "build_report"]
+
+log = logging.getLogger("regen_bench.reporting")
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in str(text)).strip("-") or "x"
+
+
+def _rel(path: Path, out: Path) -> str:
+    return path.relative_to(out).as_posix()
+
+
+def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool = True,
+                 animations: bool = True, max_frames: int = 40,
+                 progress: bool | None = None) -> list[Path]:
+    """Build the whole report under ``out``; return every file written.
+
+    ``figures=False`` writes the tables and the index only (fast);
+    ``animations=False`` skips the GIFs; ``progress``: tqdm bar for the GIFs
+    (None: only on a terminal).
+
+    Raises :class:`ReportError` (a ``ValueError`` naming the file) when the
+    results are missing, empty, of another format or lack a metric.
+    """
+    from regen_bench.reporting import figures as F
+    from regen_bench.reporting import tables as T
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    results = load_results(list(dirs))
+    T.check_metrics(results.metrics, results.records)
+    summary = T.summarise_metrics(results.metrics)
+    thesis = T.load_thesis_values()
+    datasets = results.datasets
+    several = len(datasets) > 1
+    tables_dir, figures_dir, anim_dir = out / "tables", out / "figures", out / "animations"
+    written: list[Path] = []
+    artifacts: list[Artifact] = []
+
+    def add_table(table, section):
+        paths = T.write_table(table, tables_dir)
+        written.extend(paths)
+        artifacts.append(Artifact("table", table.title, table.caption,
+                                  [_rel(p, out) for p in sorted(paths, key=_table_order)],
+                                  html=T.to_html(table), section=section))
+
+    def add_figure(make, stem, title, caption, section):
+        if not figures:
+            return
+        fig = make()
+        if fig is None:
+            log.info("skipped %s: no data", stem)
+            return
+        paths = F.save_figure(fig, figures_dir, stem)
+        written.extend(paths)
+        artifacts.append(Artifact("figure", title, caption, [_rel(p, out) for p in paths],
+                                  section=section))
+
+    confusion_rows = []
+    with F.figure_style():
+        for data in datasets:
+            configs = results.configurations(data)
+            sfx = f"_{_slug(data)}" if several else ""
+            on = f" ({data})" if several else ""
+            section = f"Tables{on}"
+            add_table(T.table_43(summary, configs, data=data, several=several), section)
+            add_table(T.table_44(summary, configs, data=data, several=several), section)
+            add_table(T.table_a1(results.records, results.trials, configs, data=data,
+                                 several=several), section)
+            add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several),
+                      section)
+            confusion_rows.extend(_confusion_rows(results, configs, F))
+
+            section = f"Figures{on}"
+            add_figure(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}",
+                       f"Figure 4.7: confusion matrices{on}",
+                       "Row-normalised confusion matrices (rows: true class) of the NN "
+                       "classification per configuration; rows = model, columns = segmentation.",
+                       section)
+            add_figure(lambda: F.class_distribution_figure(results, data), f"fig_4_2_class_distribution{sfx}",
+                       f"Figure 4.2: class distribution{on}",
+                       "Timesteps per interaction class (first row) and per segment class "
+                       "(second row).", section)
+            add_figure(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}",
+                       f"Figure 3.2: zero-velocity segmentation{on}",
+                       "One DOF: position with the steps where |velocity| enters/exits the "
+                       "threshold band (top), velocity with the ±threshold band (bottom).", section)
+            add_figure(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}",
+                       f"Training curves{on}",
+                       "Train and validation loss per epoch, one panel per configuration and "
+                       "network role (mean over seeds, band = min..max).", section)
+            add_figure(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}",
+                       f"BIP conditioning time{on}",
+                       "Mean (filled) and p99 (hollow) BIP conditioning time against the number of "
+                       "BIP DOFs per configuration and classification, benchmark curves where "
+                       "present, and the 1/f real-time budgets.", section)
+
+            section = f"Example interactions{on}"
+            for _, cfg in configs[configs["status"] == "done"].iterrows():
+                ex = _config_examples(results, cfg)
+                label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
+                add_figure(lambda ex=ex, label=label: F.examples_figure(ex, label), f"examples_{_config_slug(cfg)}{sfx}",
+                           f"Examples: {label}{on}",
+                           "One test interaction per class: observed agent (blue), recorded "
+                           "(black) and generated (red, dashed) controlled agent; right hand x/y/z.",
+                           section)
+
+        if confusion_rows:
+            frame = pd.concat(confusion_rows, ignore_index=True)
+            path = T.write_text(tables_dir / "confusion.csv", frame.to_csv(
+                index=False, lineterminator="\n", float_format="%.12g"))
+            written.append(path)
+            artifacts.append(Artifact("data", "Confusion matrices (data)",
+                                      "Row-normalised confusion matrices of Figure 4.7 as tidy "
+                                      "rows (data, variant, model, segmentation, true, pred, value).",
+                                      [_rel(path, out)], section="Data"))
+
+    if animations and figures:
+        written.extend(_animations(results, datasets, several, anim_dir, out, artifacts,
+                                   max_frames=max_frames, progress=progress))
+
+    artifacts = _sorted_sections(artifacts)
+    n_done = int((results.records["status"] == "done").sum())
+    n_failed = int((results.records["status"] != "done").sum())
+    summary_lines = [f"{len(results.records)} cells ({n_done} done, {n_failed} failed) from "
+                     f"{results.records['sweep'].nunique()} sweep(s): "
+                     + ", ".join(sorted(results.records["sweep"].astype(str).unique())),
+                     "data set(s): " + ", ".join(datasets),
+                     "seeds per configuration: mean ± sample std where several; numbers rounded "
+                     "to 5 decimals; best per column in bold."]
+    written.extend(write_index(out, artifacts, title="ReGen benchmark report", summary=summary_lines))
+    log.info("report: %d files in %.1f s under %s", len(written), time.perf_counter() - t0, out)
+    return written
+
+
+def _table_order(path: Path) -> int:
+    return {".md": 0, ".csv": 1, ".tex": 2}.get(path.suffix, 3)
+
+
+def _sorted_sections(artifacts: list[Artifact]) -> list[Artifact]:
+    seen = list(dict.fromkeys(a.section for a in artifacts))
+    kinds = ("Tables", "Figures", "Example", "Animation")
+    sections = sorted(seen, key=lambda s: (next((i for i, k in enumerate(kinds) if s.startswith(k)),
+                                                len(kinds)), seen.index(s)))
+    return [a for s in sections for a in artifacts if a.section == s]
+
+
+def _config_slug(cfg) -> str:
+    parts = [cfg["model"], cfg["segmentation"]] + ([cfg["variant"]] if cfg["variant"] else [])
+    return "_".join(_slug(p) for p in parts)
+
+
+def _config_examples(results: Results, cfg) -> pd.DataFrame:
+    ex = results.examples
+    if ex.empty:
+        return ex
+    cells = [c for c in cfg["cell_ids"] if (ex["cell_id"] == c).any()]
+    return ex[ex["cell_id"] == cells[0]] if cells else ex.iloc[0:0]
+
+
+def _confusion_rows(results: Results, configs: pd.DataFrame, F) -> list[pd.DataFrame]:
+    rows = []
+    for _, cfg in configs[configs["status"] == "done"].iterrows():
+        cm = results.confusion[results.confusion["cell_id"].isin(cfg["cell_ids"])]
+        if cm.empty:
+            continue
+        frame = F.confusion_frame(cm)
+        order = F.class_order(frame, F._class_names(results, cfg["cell_ids"]))
+        rank = {c: i for i, c in enumerate(order)}
+        frame = frame.sort_values(["true", "pred"], key=lambda s: s.map(rank)).reset_index(drop=True)
+        for col in ("segmentation", "model", "variant", "data"):
+            frame.insert(0, col, cfg[col])
+        rows.append(frame)
+    return rows
+
+
+def _animations(results: Results, datasets, several, anim_dir, out, artifacts, *, max_frames,
+                progress) -> list[Path]:
+    from tqdm import tqdm
+
+    from regen_bench.reporting.animation import animate_example
+
+    jobs = []
+    for data in datasets:
+        configs = results.configurations(data)
+        for _, cfg in configs[configs["status"] == "done"].iterrows():
+            ex = _config_examples(results, cfg)
+            if not ex.empty:
+                jobs.append((data, cfg, ex.sort_values("index").iloc[0]))
+    written = []
+    for data, cfg, example in tqdm(jobs, desc="animations", unit="gif", disable=progress is False
+                                   if progress is not None else None, leave=False):
+        sfx = f"_{_slug(data)}" if several else ""
+        label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
+        path = anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
+        animate_example(example, path, title=f"{label}: {example['class']}", max_frames=max_frames)
+        written.append(path)
+        on = f" ({data})" if several else ""
+        artifacts.append(Artifact("animation", f"Animation: {label}{on}",
+                                  f"Test interaction '{example['name']}' ({example['class']}): "
+                                  "observed agent (blue), recorded (grey) and generated (red, "
+                                  "dashed) controlled agent in 3D.",
+                                  [_rel(path, out)], section=f"Animations{on}"))
+    return written
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="regen-report", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("results", nargs="*", default=["results"], metavar="RESULTS_DIR",
+                   help="results folder(s) holding cell records (default: results/)")
+    p.add_argument("--out", default="report", help="output folder (default: report/)")
+    p.add_argument("--no-animations", action="store_true", help="skip the GIFs (the slow part)")
+    p.add_argument("--tables-only", action="store_true", help="write the tables and the index only")
+    p.add_argument("--max-frames", type=int, default=40, help="frames per GIF at most (default 40)")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    if args.max_frames < 2:
+        print("regen-report: error: --max-frames must be at least 2", file=sys.stderr)
+        return 2
+    try:
+        paths = build_report(args.results, args.out, figures=not args.tables_only,
+                             animations=not args.no_animations, max_frames=args.max_frames)
+    except (ReportError, RecordError) as exc:
+        print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
+        return 2
+    log.info("wrote %d files", len(paths))
+    print(Path(args.out) / "index.html")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
