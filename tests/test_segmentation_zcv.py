@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from regen_bench.data import prepare_dataset
+from regen_bench.segmentation import (DEFAULT_ZCV_THRESHOLD, find_zcv_boundaries, match_boundaries,
+                                      split_at_boundaries, zcv_signals)
+
+from _data_helpers import synthetic
+
+
+def _steps():
+    # move, rest, move, rest (long), move
+    v = np.concatenate([np.full(5, 1.0), np.zeros(3), np.full(4, -1.0), np.zeros(10), np.full(3, 1.0)])
+    return np.concatenate([[0.0], np.cumsum(v)])
+
+
+def test_zcv_signals_figure_3_2():
+    x = _steps()
+    sig = zcv_signals(x, 0.5)
+    assert sig.position.shape == (26,) and sig.velocity.shape == (25,)
+    np.testing.assert_allclose(sig.velocity, np.diff(x))
+    assert sig.entries.tolist() == [5, 12] and sig.exits.tolist() == [8, 22]
+    assert sig.boundaries.tolist() == [7, 17]  # middle of each still run
+    with pytest.raises(ValueError, match="threshold"):
+        zcv_signals(x, 0.0)
+    with pytest.raises(ValueError, match="n_steps"):
+        zcv_signals(np.zeros((3, 2)), 0.1)
+
+
+def test_no_over_segmentation_in_stillness_and_at_the_ends():
+    x = np.concatenate([np.zeros(10), _steps(), np.full(10, _steps()[-1])])
+    b = find_zcv_boundaries(x[:, None], 0.5)
+    assert b.tolist() == [17, 27]  # leading/trailing stillness gives no boundary
+    assert find_zcv_boundaries(x, 0.5, position="entry").tolist() == [15, 22]
+    assert find_zcv_boundaries(x, 0.5, position="exit").tolist() == [18, 32]
+    # all DOFs must be still: a second DOF moving during the first pause removes that boundary
+    y = np.stack([x, np.where(np.arange(x.size) < 19, np.arange(x.size) * 1.0, 19.0)], axis=1)
+    assert find_zcv_boundaries(y, 0.5).tolist() == [27]
+    assert split_at_boundaries(10, [3, 7]) == [(0, 3), (3, 7), (7, 10)]
+
+
+def test_match_boundaries():
+    m = match_boundaries([4, 10, 30], [5, 20, 29], tolerance=1)
+    assert m["n_matched"] == 2 and m["recall"] == pytest.approx(2 / 3) and m["precision"] == pytest.approx(2 / 3)
+    assert m["mean_abs_error"] == 1.0
+
+
+def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
+    """ZCV on the normalised 5 Hz synthetic set vs the ground truth, tolerance 1 frame (0.2 s).
+
+    Measured (seed 0, 192 recordings, threshold 0.1): recall 0.995, precision 0.993.
+    """
+    ds = synthetic()
+    prep = prepare_dataset(ds, setting="seg", n_folds=0)  # ground-truth segments at 5 Hz
+    totals = np.zeros(3)
+    for o, c, segs in zip(prep.observed, prep.controlled, prep.segments):
+        det = find_zcv_boundaries(np.concatenate([o, c], axis=1), DEFAULT_ZCV_THRESHOLD)
+        m = match_boundaries(det, [s.start for s in segs[1:]], tolerance=1)
+        totals += [m["n_true"], m["n_detected"], m["n_matched"]]
+    recall, precision = totals[2] / totals[0], totals[2] / totals[1]
+    assert recall >= 0.97 and precision >= 0.97, (recall, precision)
+
+
+def test_zcv_plus_structure_rule_recovers_the_frame_labels():
+    ds = synthetic()
+    gt = prepare_dataset(ds, setting="seg", n_folds=0)
+    zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
+    assert zcv.segment_source == "zcv"
+    agree = np.mean(np.concatenate([a == b for a, b in zip(gt.targets, zcv.targets)]))
+    assert agree >= 0.95
