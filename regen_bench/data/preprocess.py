@@ -12,7 +12,7 @@ from fractions import Fraction
 import numpy as np
 from scipy.signal import firwin, resample_poly
 
-from .types import InteractionDataset, Recording, Segment
+from .types import InteractionDataset, Segment
 
 __all__ = [
     "resample_trajectory",

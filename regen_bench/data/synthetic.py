@@ -169,8 +169,8 @@ class _Agent:
     body: _Body
     base: np.ndarray  # (3,) hips on the floor plane
     rot: np.ndarray  # (3, 3) facing direction
-    torso: np.ndarray  # (T, 3, 3) torso rotation about the hips
-    side_sign: float = 1.0
+    sway: tuple[np.ndarray, np.ndarray]  # (T,) roll and yaw sway angles
+    torso: np.ndarray | None = None  # (T, 3, 3) torso rotation about the hips, set once the lean is known
 
     def local_offset(self, joint: str) -> np.ndarray:
         o = np.array(_TORSO_OFFSETS[joint]) * self.body.scale
@@ -280,8 +280,7 @@ def _simulate(rng: np.random.Generator, label: int, leader_body: _Body, follower
         ph = rng.uniform(0, 2 * np.pi, size=2)
         roll = amp[0] * np.sin(2 * np.pi * freq[0] * t + ph[0])
         sway_yaw = amp[1] * np.sin(2 * np.pi * freq[1] * t + ph[1])
-        agents.append(_Agent(body=body, base=base, rot=_rot_z(np.array(yaw)), torso=np.zeros((n_steps, 3, 3))))
-        agents[-1].torso = (roll, sway_yaw)  # filled below once the lean is known
+        agents.append(_Agent(body=body, base=base, rot=_rot_z(np.array(yaw)), sway=(roll, sway_yaw)))
 
     # --- main-movement path: displacement D(phi) in world coordinates ---
     leader, follower = agents
@@ -333,7 +332,7 @@ def _simulate(rng: np.random.Generator, label: int, leader_body: _Body, follower
 
     # --- wrist paths per agent: rest -> initiation -> main -> return -> rest ---
     lean_max = np.deg2rad(rng.uniform(0.0, 2.0) if interaction == "wave" else rng.uniform(2.0, 7.0))
-    wrists, torsos = [], []
+    wrists = []
     for k, (agent, start) in enumerate(((leader, start_l), (follower, start_f))):
         lag_i, lag_m, lag_r = (0.0, 0.0, 0.0) if k == 0 else (lag_init, lag_main, lag_ret)
         rest = agent.rest_wrist("Right")
@@ -349,9 +348,8 @@ def _simulate(rng: np.random.Generator, label: int, leader_body: _Body, follower
         w[m] = _point_to_point(t[m], tr0, tr1, p_end, rest, 0.5 * bulge_i)
         wrists.append(w)
         lean = lean_max * (minimum_jerk((t - ti0) / (ti1 - ti0)) - minimum_jerk((t - tr0) / (tr1 - tr0)))
-        roll, sway_yaw = agent.torso
+        roll, sway_yaw = agent.sway
         agent.torso = _rot_z(sway_yaw) @ _rot_y(lean) @ _rot_x(roll)
-        torsos.append(agent.torso)
 
     # --- pose both agents ---
     out = []
