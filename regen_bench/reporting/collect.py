@@ -323,6 +323,9 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
 
     records = pd.DataFrame(infos)
     records["variant"] = ""
+    known = sorted(set(records["data"]) - {"unknown"})
+    if len(known) == 1:  # a failed cell without record.json belongs to the only data set
+        records.loc[records["data"] == "unknown", "data"] = known[0]
     metrics_frame = _concat(metrics, METRIC_COLUMNS + ["cell_id", "sweep", "variant", "source"])
     records = _assign_variants(records, metrics_frame)
     variants = dict(zip(records["cell_id"], records["variant"]))
