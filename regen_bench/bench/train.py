@@ -27,10 +27,12 @@ import torch.nn.functional as F
 from regen_bench.nets.classifier import Classifier
 from regen_bench.nets.losses import (combine_losses, compute_mmd_per_step,
                                      compute_recon_per_frame, compute_weighted_cel_per_frame)
+from regen_bench.nets import rwae as rwae_mod
 from regen_bench.nets.rwae import RWAE, SIGMA_FLOOR
 from regen_bench.nets.train import NetParams, SequenceSet, TrainConfig, train_classifier, train_rwae
 
-__all__ = ["main", "measure_step", "measure_epoch", "protocol_hours"]
+__all__ = ["main", "make_step", "measure_step", "measure_steps", "measure_epoch", "protocol_hours",
+           "VARIANTS"]
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +61,7 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
     for t in range(x.shape[0]):
         h = F.dropout(torch.relu(F.linear(torch.cat([z_prev, x[t]], -1), w_enc,
                                           model.enc_x.bias)), model.p_drop, model.training)
+        # (the MLP components' own dropout layers run with bernoulli masks here too)
         mu, s = model.enc_out(h).split(d_z, -1)
         z = mu + (F.softplus(s) + SIGMA_FLOOR) * torch.randn_like(mu)
         mu_p, s_p = model.prior(z_prev).split(d_z, -1)
@@ -70,67 +73,99 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
             cel.append(compute_weighted_cel_per_frame(logits[None], y[t][None], mask[t][None],
                                                       weights)[0])
         rec.append(compute_recon_per_frame(x[t], model.decoder(torch.cat(parts, -1))))
-        mmd.append(compute_mmd_per_step(z[None], zp[None], mask[t][None])[0])
+        mmd.append(compute_mmd_per_step(z[None], zp[None], mask[t][None], fused=False)[0])
         z_prev = z
     return combine_losses(mask, torch.stack(rec), torch.stack(mmd), model.lam,
                           torch.stack(cel) if cel else None)
 
 
+VARIANTS = ("naive", "vectorised", "fused_grad", "fast_dropout", "default")
+VARIANT_HELP = {
+    "naive": "everything inside the per-step loop, plain autograd, bernoulli dropout, Adam",
+    "vectorised": "x-part precomputed, prior/head/decoder/losses/MMD after the loop "
+                  "(autograd recurrence and MMD)",
+    "fused_grad": "+ hand-written BPTT for the recurrence and analytic MMD-kernel gradient",
+    "fast_dropout": "+ integer-slicing dropout masks instead of bernoulli_",
+    "default": "+ fused Adam (what train_rwae runs)",
+}
+
+
 def _build(kind: str, dofs: int, latent: int, hidden: int, variant: str):
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
     torch.manual_seed(0)
     if kind == "classifier":
         model = Classifier(dofs, N_CLASSES, hidden, 0.1)
     else:
         model = RWAE(dofs, latent, hidden, N_CLASSES if kind == "mtl_rwae" else 0, 0.1, 1.0)
-        model.use_fused = variant not in ("naive", "autograd_loop")
-    fused_adam = variant not in ("naive", "autograd_loop", "fused_recurrence")
+        model.use_fused = VARIANTS.index(variant) >= VARIANTS.index("fused_grad")
+    fused_adam = variant == "default"
     opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=fused_adam or None)
     return model, opt
 
 
-def measure_step(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
-                 hidden: int = 64, variant: str = "default", repeats: int = 5,
-                 iters: int = 30) -> float:
-    """Median over ``repeats`` of the mean ms per optimiser step (forward, backward, Adam).
-
-    kind: ``rwae``, ``mtl_rwae`` or ``classifier``. variant (RWAE only):
-    ``naive`` (per-step loop doing everything), ``autograd_loop`` (vectorised
-    after the loop, autograd recurrence, plain Adam), ``fused_recurrence``
-    (+ hand-written BPTT), ``default`` (+ fused Adam).
-    """
+def make_step(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
+              hidden: int = 64, variant: str = "default"):
+    """A closure running one optimiser step (forward, backward, Adam) on a fixed batch."""
     model, opt = _build(kind, dofs, latent, hidden, variant)
     model.train()
     x, mask, y = _make_batch(batch, steps, dofs)
     naive = variant == "naive" and kind != "classifier"
+    fast_drop = VARIANTS.index(variant) >= VARIANTS.index("fast_dropout")
 
     def one():
-        if naive:
-            terms = _naive_loss(model, x, mask, y)
-        else:
-            terms, _ = model.compute_loss_tm(x, mask, y if kind != "rwae" else None)
-        opt.zero_grad(set_to_none=True)
-        terms["loss"].backward()
-        opt.step()
+        rwae_mod.FAST_CPU_DROPOUT = fast_drop
+        try:
+            if naive:
+                terms = _naive_loss(model, x, mask, y if kind != "rwae" else None)
+            else:
+                terms, _ = model.compute_loss_tm(x, mask, y if kind != "rwae" else None)
+            opt.zero_grad(set_to_none=True)
+            terms["loss"].backward()
+            opt.step()
+        finally:
+            rwae_mod.FAST_CPU_DROPOUT = True
 
-    for _ in range(5):
-        one()
-    times = []
+    return one
+
+
+def measure_steps(cases: list[tuple[str, str]], repeats: int = 5, iters: int = 20,
+                  **sizes) -> dict[tuple[str, str], float]:
+    """Median over ``repeats`` rounds of the mean ms per optimiser step, per (kind, variant).
+
+    The cases are interleaved round by round, so load from other processes
+    on a shared machine affects them alike.
+    """
+    steps = {c: make_step(c[0], variant=c[1], **sizes) for c in cases}
+    for f in steps.values():
+        for _ in range(3):
+            f()
+    times: dict = {c: [] for c in cases}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(iters):
-            one()
-        times.append((time.perf_counter() - t0) / iters * 1e3)
-    return statistics.median(times)
+        for c, f in steps.items():
+            n = max(2, iters // 4) if c[1] == "naive" else iters
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            times[c].append((time.perf_counter() - t0) / n * 1e3)
+    return {c: statistics.median(v) for c, v in times.items()}
+
+
+def measure_step(kind: str, variant: str = "default", repeats: int = 5, iters: int = 20,
+                 **sizes) -> float:
+    """Median ms per optimiser step of one model (see :func:`measure_steps`)."""
+    return measure_steps([(kind, variant)], repeats, iters, **sizes)[(kind, variant)]
 
 
 def measure_epoch(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
-                  hidden: int = 64, repeats: int = 3, epochs: int = 6) -> float:
-    """Median ms per epoch of the real ``train_*`` loop on 300 sequences (no validation).
+                  hidden: int = 64, repeats: int = 3, epochs: int = 6,
+                  n_seq: int = EPOCH_SEQS) -> float:
+    """Median ms per epoch of the real ``train_*`` loop on ``n_seq`` sequences (no validation).
 
     Timed as (t(epochs) - t(1)) / (epochs - 1) to drop the set-up cost.
     """
     rng = np.random.default_rng(1)
-    x = rng.standard_normal((EPOCH_SEQS, steps, dofs)).astype(np.float32)
+    x = rng.standard_normal((n_seq, steps, dofs)).astype(np.float32)
     data = SequenceSet(x, np.ones(x.shape[:2], bool), rng.integers(0, N_CLASSES, x.shape[:2]))
     params = NetParams(latent_dim=latent, hidden=hidden)
 
@@ -178,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dofs", type=int, default=45)
     ap.add_argument("--latent", type=int, default=16)
     ap.add_argument("--hidden", type=int, default=64)
+    ap.add_argument("--epoch-seqs", type=int, default=EPOCH_SEQS,
+                    help="sequences per epoch for ms_per_epoch")
     ap.add_argument("--ablation", action="store_true",
                     help="also time the slower RWAE variants (what each optimisation buys)")
     args = ap.parse_args(argv)
@@ -186,9 +223,12 @@ def main(argv: list[str] | None = None) -> int:
     sizes = dict(batch=args.batch, steps=args.steps, dofs=args.dofs, latent=args.latent,
                  hidden=args.hidden)
     rows = []
+    step_ms = measure_steps([(k, "default") for k in ("rwae", "mtl_rwae", "classifier")],
+                            args.repeats, **sizes)
     for kind in ("rwae", "mtl_rwae", "classifier"):
-        ms_step = measure_step(kind, **sizes, repeats=args.repeats)
-        ms_epoch = measure_epoch(kind, **sizes, repeats=max(1, args.repeats // 2))
+        ms_step = step_ms[(kind, "default")]
+        ms_epoch = measure_epoch(kind, **sizes, repeats=max(1, args.repeats // 2),
+                                 n_seq=args.epoch_seqs)
         rows.append({"model": kind, "batch": args.batch, "steps": args.steps, "dofs": args.dofs,
                      "latent": args.latent if kind != "classifier" else 0,
                      "ms_per_step": round(ms_step, 3), "ms_per_epoch": round(ms_epoch, 2)})
@@ -201,11 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     result = {"train": rows}
     if args.ablation:
         abl = []
-        for kind in ("rwae", "mtl_rwae"):
-            for variant in ("naive", "autograd_loop", "fused_recurrence", "default"):
-                ms = measure_step(kind, **sizes, variant=variant, repeats=args.repeats)
-                abl.append({"model": kind, "variant": variant, "ms_per_step": round(ms, 3)})
-                log.info("%-10s %-17s %8.3f ms/step", kind, variant, ms)
+        cases = [(k, v) for k in ("rwae", "mtl_rwae") for v in VARIANTS]
+        for (kind, variant), ms in measure_steps(cases, args.repeats, **sizes).items():
+            abl.append({"model": kind, "variant": variant, "ms_per_step": round(ms, 3)})
+            log.info("%-10s %-13s %8.3f ms/step  (%s)", kind, variant, ms, VARIANT_HELP[variant])
         _write_csv(out / "train_ablation.csv", abl, ["model", "variant", "ms_per_step"])
         result["ablation"] = abl
     if args.json:

@@ -70,12 +70,15 @@ class _MmdImq(torch.autograd.Function):
         d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
         d.clamp_min_(0.0)
         need_grad = ctx.needs_input_grad[0]
-        k = torch.zeros_like(d)
-        dk = torch.zeros_like(d) if need_grad else None
+        k = dk = None
         r = torch.empty_like(d)
         for c in scales:
             torch.add(d, c, out=r)
             r.reciprocal_()
+            if k is None:  # first scale initialises the buffers (no zero fill)
+                k = r * c
+                dk = (r * r).mul_(-c) if need_grad else None
+                continue
             k.add_(r, alpha=c)
             if need_grad:
                 dk.addcmul_(r, r, value=-c)
@@ -94,8 +97,16 @@ class _MmdImq(torch.autograd.Function):
 _BLOCK_CACHE: dict = {}
 
 
-def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
-    """``(2N, 2N)`` indicators of same-set pairs (QQ, PP) and cross pairs (QP, PQ)."""
+def _pairwise_sq_dist(a: torch.Tensor) -> torch.Tensor:
+    """``(B, n, d) -> (B, n, n)`` squared distances, clamped at 0 (autograd path)."""
+    sq = (a * a).sum(-1)
+    d = sq.unsqueeze(-1) + sq.unsqueeze(-2) - 2.0 * torch.bmm(a, a.transpose(1, 2))
+    return d.clamp_min(0.0)
+
+
+def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> torch.Tensor:
+    """``(2, 4N^2)``: flat indicators of same-set pairs (QQ, PP; no diagonal
+    when unbiased) and of cross pairs (QP, PQ) of the stacked [Q; P] samples."""
     key = (n_seq, unbiased, dtype, str(device))
     hit = _BLOCK_CACHE.get(key)
     if hit is None:
@@ -104,14 +115,14 @@ def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> tuple[torch.Tenso
         cross = 1.0 - same
         if unbiased:
             same = same - torch.eye(2 * n_seq, dtype=dtype, device=device)
-        hit = (same, cross)
+        hit = torch.stack([same.reshape(-1), cross.reshape(-1)])
         _BLOCK_CACHE[key] = hit
     return hit
 
 
 def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | None = None,
                          scales: Sequence[float] = IMQ_SCALES, scale_by_dim: bool = True,
-                         unbiased: bool = True) -> torch.Tensor:
+                         unbiased: bool = True, fused: bool = True) -> torch.Tensor:
     """MMD^2 between encodings and prior samples at every timestep (eq. 2.1).
 
     q: ``(n_steps, n_seq, D_z)`` encodings (samples of Q_{z_t}).
@@ -123,7 +134,8 @@ def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | 
     ``unbiased`` (default, as in WAE): off-diagonal means for the QQ and PP
     terms, the full mean for the QP term; ~0 in expectation for two samples
     of one distribution. ``unbiased=False``: the V-statistic (all pairs),
-    exactly 0 for identical sample sets and never negative.
+    exactly 0 for identical sample sets and never negative. ``fused=False``:
+    the same numbers through plain autograd (reference and benchmark).
     """
     if q.shape != p.shape or q.dim() != 3:
         raise ValueError(f"q and p must both be (n_steps, n_seq, D_z); got {tuple(q.shape)} "
@@ -142,12 +154,21 @@ def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | 
         a = 1.0 / (safe_n * (safe_n - 1.0)) if unbiased else 1.0 / (safe_n * safe_n)
         b = torch.where(ok, 1.0 / (safe_n * safe_n), torch.zeros_like(n))
         a = torch.where(ok, a, torch.zeros_like(n))
-        same, cross = _block_masks(n_seq, unbiased, q.dtype, q.device)
-        m2 = torch.cat([m, m], dim=1)
+        blocks = _block_masks(n_seq, unbiased, q.dtype, q.device)     # (2, 4N^2)
+        full = mask is None or bool(m.all())
+        if full:  # the common unpadded batch: one weight matrix for all steps
+            a, b = a[:1], b[:1]
         # QP and PQ blocks each carry -1/n^2: together the "-2/n^2 sum k(q, p)"
-        w = (m2.unsqueeze(2) * m2.unsqueeze(1)) * (a.view(-1, 1, 1) * same
-                                                   - b.view(-1, 1, 1) * cross)
-    return _MmdImq.apply(torch.cat([q, p], dim=1), w, c)
+        w = (a.unsqueeze(1) * blocks[0] - b.unsqueeze(1) * blocks[1]).view(-1, 2 * n_seq,
+                                                                           2 * n_seq)
+        if not full:
+            m2 = torch.cat([m, m], dim=1)
+            w.mul_(m2.unsqueeze(2)).mul_(m2.unsqueeze(1))
+    x = torch.cat([q, p], dim=1)
+    if not fused:
+        k = imq_kernel_mixture(_pairwise_sq_dist(x), torch.tensor(c, dtype=x.dtype))
+        return (k * w).sum((1, 2))
+    return _MmdImq.apply(x, w, c)
 
 
 def compute_mmd(q: torch.Tensor, p: torch.Tensor, scales: Sequence[float] = IMQ_SCALES,
@@ -166,7 +187,8 @@ def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor) -> torch.Tenso
     (The mean over DOFs - the thesis' reported MSE - rather than the sum
     keeps the term on the scale of the CEL and of lambda * MMD.)
     """
-    return (x_hat - x).pow(2).mean(-1)
+    diff = x_hat - x
+    return (diff * diff).mean(-1)  # cheaper backward than pow(2)
 
 
 def compute_weighted_cel_per_frame(logits: torch.Tensor, targets: torch.Tensor,

@@ -36,6 +36,9 @@ from .losses import (IMQ_SCALES, combine_losses, compute_mmd_per_step,
 __all__ = ["RWAE", "run_encoder_reference", "make_dropout_mask", "FastDropout", "SIGMA_FLOOR"]
 
 SIGMA_FLOOR = 1e-4
+#: Use :func:`make_dropout_mask`'s integer-slicing RNG on the CPU (False:
+#: ``bernoulli_``; kept switchable for the benchmark's ablation).
+FAST_CPU_DROPOUT = True
 
 
 def make_dropout_mask(shape, p: float, dtype: torch.dtype, device) -> torch.Tensor:
@@ -48,7 +51,7 @@ def make_dropout_mask(shape, p: float, dtype: torch.dtype, device) -> torch.Tens
     """
     keep = 1.0 - p
     dev = torch.device(device)
-    if dev.type != "cpu":
+    if dev.type != "cpu" or not FAST_CPU_DROPOUT:
         return torch.empty(shape, dtype=dtype, device=dev).bernoulli_(keep).div_(keep)
     n = 1
     for s in shape:
@@ -210,7 +213,7 @@ class RWAE(nn.Module):
         self.prior = _mlp(latent_dim, hidden, 2 * latent_dim, dropout)
         self.head = _mlp(latent_dim, hidden, n_classes, dropout) if n_classes else None
         self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
-        self.use_fused = True
+        self.use_fused = True  # hand-written BPTT + analytic MMD gradient (False: plain autograd)
 
     # ------------------------------------------------------------------ core
     def _encode_tm(self, x_tm: torch.Tensor, sample: bool) -> torch.Tensor:
@@ -290,7 +293,7 @@ class RWAE(nn.Module):
         out = self.forward_tm(x_tm, sample, prior_eps_generator)
         recon = compute_recon_per_frame(x_tm, out["x_hat"])
         mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
-                                   scale_by_dim=self.mmd_scale_by_dim)
+                                   scale_by_dim=self.mmd_scale_by_dim, fused=self.use_fused)
         cel = None
         if self.head is not None:
             if targets_tm is None:
