@@ -1,7 +1,7 @@
 """``regen-report``: tables and figures from tidy results, no training code involved.
 
     regen-report [RESULTS_DIR ...] [--out report/] [--no-animations] [--tables-only]
-                 [--max-frames N] [-v]
+                 [--max-frames N] [-j JOBS] [-v]
 
 Reads every cell (a folder with ``status.json``) under the given results
 folders (default ``results/``) and writes ``tables/``, ``figures/``,
@@ -13,8 +13,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+import multiprocessing
+import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
@@ -38,13 +41,14 @@ def _rel(path: Path, out: Path) -> str:
 
 
 def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool = True,
-                 animations: bool = True, max_frames: int = 40,
+                 animations: bool = True, max_frames: int = 40, jobs: int | None = None,
                  progress: bool | None = None) -> list[Path]:
     """Build the whole report under ``out``; return every file written.
 
     ``figures=False`` writes the tables and the index only (fast);
-    ``animations=False`` skips the GIFs; ``progress``: tqdm bar for the GIFs
-    (None: only on a terminal).
+    ``animations=False`` skips the GIFs; ``jobs``: worker processes for the
+    per-configuration figures and GIFs (default: up to 2, one per CPU; 1 = no
+    pool); ``progress``: tqdm bar for the GIFs (None: only on a terminal).
 
     Raises :class:`ReportError` (a ``ValueError`` naming the file) when the
     results are missing, empty, of another format or lack a metric.
@@ -64,73 +68,89 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     written: list[Path] = []
     artifacts: list[Artifact] = []
 
-    def add_table(table, section):
-        paths = T.write_table(table, tables_dir)
-        written.extend(paths)
-        artifacts.append(Artifact("table", table.title, table.caption,
-                                  [_rel(p, out) for p in sorted(paths, key=_table_order)],
-                                  html=T.to_html(table), section=section))
-
-    def add_figure(make, stem, title, caption, section):
-        if not figures:
-            return
-        fig = make()
-        if fig is None:
-            log.info("skipped %s: no data", stem)
-            return
-        paths = F.save_figure(fig, figures_dir, stem)
-        written.extend(paths)
-        artifacts.append(Artifact("figure", title, caption, [_rel(p, out) for p in paths],
-                                  section=section))
-
-    confusion_rows = []
-    with F.figure_style():
-        for data in datasets:
-            configs = results.configurations(data)
-            sfx = f"_{_slug(data)}" if several else ""
-            on = f" ({data})" if several else ""
-            section = f"Tables{on}"
-            add_table(T.table_43(summary, configs, data=data, several=several), section)
-            add_table(T.table_44(summary, configs, data=data, several=several), section)
-            add_table(T.table_a1(results.records, results.trials, configs, data=data,
-                                 several=several), section)
-            add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several),
-                      section)
-            confusion_rows.extend(_confusion_rows(results, configs, F))
-
-            section = f"Figures{on}"
-            add_figure(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}",
-                       f"Figure 4.7: confusion matrices{on}",
-                       "Row-normalised confusion matrices (rows: true class) of the NN "
-                       "classification per configuration; rows = model, columns = segmentation.",
-                       section)
-            add_figure(lambda: F.class_distribution_figure(results, data), f"fig_4_2_class_distribution{sfx}",
-                       f"Figure 4.2: class distribution{on}",
-                       "Timesteps per interaction class (first row) and per segment class "
-                       "(second row).", section)
-            add_figure(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}",
-                       f"Figure 3.2: zero-velocity segmentation{on}",
-                       "One DOF: position with the steps where |velocity| enters/exits the "
-                       "threshold band (top), velocity with the ±threshold band (bottom).", section)
-            add_figure(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}",
-                       f"Training curves{on}",
-                       "Train and validation loss per epoch, one panel per configuration and "
-                       "network role (mean over seeds, band = min..max).", section)
-            add_figure(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}",
-                       f"BIP conditioning time{on}",
-                       "Mean (filled) and p99 (hollow) BIP conditioning time against the number of "
-                       "BIP DOFs per configuration and classification, benchmark curves where "
-                       "present, and the 1/f real-time budgets.", section)
-
-            section = f"Example interactions{on}"
-            for _, cfg in configs[configs["status"] == "done"].iterrows():
-                ex = _config_examples(results, cfg)
+    # the per-configuration work (example figures, GIFs) goes to worker processes first,
+    # so it overlaps with the tables and the summary figures drawn here
+    per_config = [(data, cfg, _config_examples(results, cfg)) for data in datasets
+                  for _, cfg in results.configurations(data).iterrows() if cfg["status"] == "done"]
+    pool = _pool(jobs) if figures and per_config else None
+    example_jobs, gif_jobs = [], []
+    try:
+        if figures:
+            for data, cfg, ex in per_config:
+                sfx = f"_{_slug(data)}" if several else ""
                 label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
-                add_figure(lambda ex=ex, label=label: F.examples_figure(ex, label), f"examples_{_config_slug(cfg)}{sfx}",
-                           f"Examples: {label}{on}",
-                           "One test interaction per class: observed agent (blue), recorded "
-                           "(black) and generated (red, dashed) controlled agent; right hand x/y/z.",
+                stem = f"examples_{_config_slug(cfg)}{sfx}"
+                example_jobs.append((data, label, _submit(pool, _render_examples, ex, label,
+                                                          figures_dir, stem)))
+                if animations and not ex.empty:
+                    example = ex.sort_values("index").iloc[0]
+                    path = anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
+                    gif_jobs.append((data, label, example, _submit(
+                        pool, _render_gif, example, path, f"{label}: {example['class']}", max_frames)))
+
+        def add_table(table, section):
+            paths = T.write_table(table, tables_dir)
+            written.extend(paths)
+            artifacts.append(Artifact("table", table.title, table.caption,
+                                      [_rel(p, out) for p in sorted(paths, key=_table_order)],
+                                      html=T.to_html(table), section=section))
+
+        def add_figure(paths, title, caption, section):
+            if not paths:
+                return
+            written.extend(paths)
+            artifacts.append(Artifact("figure", title, caption, [_rel(p, out) for p in paths],
+                                      section=section))
+
+        def draw(make, stem):
+            if not figures:
+                return None
+            fig = make()
+            if fig is None:
+                log.info("skipped %s: no data", stem)
+                return None
+            return F.save_figure(fig, figures_dir, stem)
+
+        confusion_rows = []
+        with F.figure_style():
+            for data in datasets:
+                configs = results.configurations(data)
+                sfx = f"_{_slug(data)}" if several else ""
+                on = f" ({data})" if several else ""
+                section = f"Tables{on}"
+                add_table(T.table_43(summary, configs, data=data, several=several), section)
+                add_table(T.table_44(summary, configs, data=data, several=several), section)
+                add_table(T.table_a1(results.records, results.trials, configs, data=data,
+                                     several=several), section)
+                add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several),
+                          section)
+                confusion_rows.extend(_confusion_rows(results, configs, F))
+
+                section = f"Figures{on}"
+                add_figure(draw(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}"),
+                           f"Figure 4.7: confusion matrices{on}",
+                           "Row-normalised confusion matrices (rows: true class) of the NN "
+                           "classification per configuration; rows = model, columns = segmentation.",
                            section)
+                add_figure(draw(lambda: F.class_distribution_figure(results, data),
+                                f"fig_4_2_class_distribution{sfx}"),
+                           f"Figure 4.2: class distribution{on}",
+                           "Timesteps per interaction class (first row) and per segment class "
+                           "(second row).", section)
+                add_figure(draw(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}"),
+                           f"Figure 3.2: zero-velocity segmentation{on}",
+                           "One DOF: position with the steps where |velocity| enters/exits the "
+                           "threshold band (top), velocity with the ±threshold band (bottom).",
+                           section)
+                add_figure(draw(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}"),
+                           f"Training curves{on}",
+                           "Train and validation loss per epoch, one panel per configuration and "
+                           "network role (mean over seeds, band = min..max).", section)
+                add_figure(draw(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}"),
+                           f"BIP conditioning time{on}",
+                           "Mean (filled) and p99 (hollow) BIP conditioning time against the number "
+                           "of BIP DOFs per configuration and classification, benchmark curves "
+                           "where present, and the 1/f real-time budgets.", section)
 
         if confusion_rows:
             frame = pd.concat(confusion_rows, ignore_index=True)
@@ -142,9 +162,31 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
                                       "rows (data, variant, model, segmentation, true, pred, value).",
                                       [_rel(path, out)], section="Data"))
 
-    if animations and figures:
-        written.extend(_animations(results, datasets, several, anim_dir, out, artifacts,
-                                   max_frames=max_frames, progress=progress))
+        for data, label, job in example_jobs:
+            on = f" ({data})" if several else ""
+            add_figure(job.result(), f"Examples: {label}{on}",
+                       "One test interaction per class: observed agent (blue), recorded (black) "
+                       "and generated (red, dashed) controlled agent; right hand x/y/z.",
+                       f"Example interactions{on}")
+        if gif_jobs:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(gif_jobs), desc="animations", unit="gif", leave=False,
+                       disable=None if progress is None else not progress)
+            with bar:
+                for data, label, example, job in gif_jobs:
+                    path = job.result()
+                    bar.update(1)
+                    written.append(path)
+                    on = f" ({data})" if several else ""
+                    artifacts.append(Artifact(
+                        "animation", f"Animation: {label}{on}",
+                        f"Test interaction '{example['name']}' ({example['class']}): observed agent "
+                        "(blue), recorded (grey) and generated (red, dashed) controlled agent in 3D.",
+                        [_rel(path, out)], section=f"Animations{on}"))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
 
     artifacts = _sorted_sections(artifacts)
     n_done = int((results.records["status"] == "done").sum())
@@ -158,6 +200,46 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     written.extend(write_index(out, artifacts, title="ReGen benchmark report", summary=summary_lines))
     log.info("report: %d files in %.1f s under %s", len(written), time.perf_counter() - t0, out)
     return written
+
+
+class _Done:
+    """A finished job when no pool is used (same ``result()`` as a Future)."""
+
+    def __init__(self, value):
+        self._value = value
+
+    def result(self):
+        return self._value
+
+
+def _pool(jobs: int | None):
+    if jobs is None:
+        jobs = min(2, os.cpu_count() or 1)
+    if jobs <= 1:
+        return None
+    try:
+        ctx = multiprocessing.get_context("fork")  # workers inherit the imported modules
+    except ValueError:
+        return None
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+
+
+def _submit(pool, fn, *args):
+    return pool.submit(fn, *args) if pool is not None else _Done(fn(*args))
+
+
+def _render_examples(ex: pd.DataFrame, label: str, figures_dir: Path, stem: str) -> list[Path]:
+    from regen_bench.reporting import figures as F
+
+    with F.figure_style():
+        fig = F.examples_figure(ex, label)
+        return F.save_figure(fig, figures_dir, stem) if fig is not None else []
+
+
+def _render_gif(example: pd.Series, path: Path, title: str, max_frames: int) -> Path:
+    from regen_bench.reporting.animation import animate_example
+
+    return animate_example(example, path, title=title, max_frames=max_frames)
 
 
 def _table_order(path: Path) -> int:
@@ -201,36 +283,6 @@ def _confusion_rows(results: Results, configs: pd.DataFrame, F) -> list[pd.DataF
     return rows
 
 
-def _animations(results: Results, datasets, several, anim_dir, out, artifacts, *, max_frames,
-                progress) -> list[Path]:
-    from tqdm import tqdm
-
-    from regen_bench.reporting.animation import animate_example
-
-    jobs = []
-    for data in datasets:
-        configs = results.configurations(data)
-        for _, cfg in configs[configs["status"] == "done"].iterrows():
-            ex = _config_examples(results, cfg)
-            if not ex.empty:
-                jobs.append((data, cfg, ex.sort_values("index").iloc[0]))
-    written = []
-    for data, cfg, example in tqdm(jobs, desc="animations", unit="gif", disable=progress is False
-                                   if progress is not None else None, leave=False):
-        sfx = f"_{_slug(data)}" if several else ""
-        label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
-        path = anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
-        animate_example(example, path, title=f"{label}: {example['class']}", max_frames=max_frames)
-        written.append(path)
-        on = f" ({data})" if several else ""
-        artifacts.append(Artifact("animation", f"Animation: {label}{on}",
-                                  f"Test interaction '{example['name']}' ({example['class']}): "
-                                  "observed agent (blue), recorded (grey) and generated (red, "
-                                  "dashed) controlled agent in 3D.",
-                                  [_rel(path, out)], section=f"Animations{on}"))
-    return written
-
-
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="regen-report", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -240,6 +292,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-animations", action="store_true", help="skip the GIFs (the slow part)")
     p.add_argument("--tables-only", action="store_true", help="write the tables and the index only")
     p.add_argument("--max-frames", type=int, default=40, help="frames per GIF at most (default 40)")
+    p.add_argument("-j", "--jobs", type=int, default=None,
+                   help="worker processes for example figures and GIFs (default: up to 2)")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
@@ -253,7 +307,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         paths = build_report(args.results, args.out, figures=not args.tables_only,
-                             animations=not args.no_animations, max_frames=args.max_frames)
+                             animations=not args.no_animations, max_frames=args.max_frames,
+                             jobs=args.jobs)
     except (ReportError, RecordError) as exc:
         print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2
