@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import re
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from regen_bench.reporting.cli import build_report, main
+from regen_bench.reporting.cli import main
 from regen_bench.reporting.collect import model_label, segmentation_label
 
 from _report_fixtures import write_fake_sweep

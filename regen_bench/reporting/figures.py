@@ -209,6 +209,7 @@ def plot_class_distribution(ax: plt.Axes, frame: pd.DataFrame, *, title: str | N
         ax.annotate(f"{100 * s:.0f}%", (bar.get_x() + bar.get_width() / 2, bar.get_height()),
                     ha="center", va="bottom", fontsize=6)
     ax.set_xticks(range(len(classes)), classes, rotation=30, ha="right")
+    ax.margins(y=0.12)
     ax.set_ylabel("timesteps")
     if title:
         ax.set_title(title)
