@@ -29,8 +29,8 @@ def _reference_mmd(q, p, mask, unbiased=True, scale_by_dim=True):
 
         if unbiased:
             off = 1 - torch.eye(n, dtype=q.dtype)
-            out.append((k(qq, qq) * off).sum() / (n * (n - 1)) + (k(pp, pp) * off).sum()
-                       / (n * (n - 1)) - 2 * k(qq, pp).mean())
+            # the paired (q_i, p_i) are dependent in the RWAE: off-diagonal cross term too
+            out.append(((k(qq, qq) + k(pp, pp) - 2 * k(qq, pp)) * off).sum() / (n * (n - 1)))
         else:
             out.append(k(qq, qq).mean() + k(pp, pp).mean() - 2 * k(qq, pp).mean())
     return torch.stack(out)

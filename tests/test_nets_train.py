@@ -188,7 +188,53 @@ def test_limit_threads_returns_previous():
 
 
 def test_with_real_synthetic_generator_if_available():
+    """Both agents' sequences through one MTL RWAE (thesis 4.2.1) on the project's generator."""
     data_mod = pytest.importorskip("regen_bench.data")
     if not hasattr(data_mod, "prepare_dataset") or not hasattr(data_mod, "load_dataset"):
         pytest.skip("regen_bench.data.prepare_dataset not available yet")
-    pytest.skip("interface of prepare_dataset not pinned down yet")
+    ds = data_mod.load_dataset("synthetic", seed=0, n_recordings=48)
+    prep = data_mod.prepare_dataset(ds, "segw", n_folds=0, seed=0)
+
+    def both_agents(idx):
+        obs, ctl, tgt = prep.subset_arrays(idx)
+        return SequenceSet.from_sequences(obs + ctl, tgt + tgt)
+
+    train, test = both_agents(prep.train_idx), both_agents(prep.test_idx)
+    assert train.n_dofs == 45
+    res = train_rwae(train, test, NetParams(latent_dim=8, lr=5e-3, dropout=0.1),
+                     TrainConfig(epochs=30, seed=0), n_classes=prep.n_classes,
+                     class_weights=prep.class_weights)
+    assert res.status == "done", res.reason
+    ev = evaluate_rwae(res.model, test, prep.class_weights)
+    assert ev["recon_mse"] < 0.25 * float(test.x[test.mask].var())
+    first_val = next(h["loss"] for h in res.history if h["split"] == "val")
+    assert res.best_val_loss < first_val
+
+
+def test_progress_bar_and_history_terms():
+    data = make_toy_set(np.random.default_rng(8), 8, 6, 5, 3)
+    res = train_rwae(data, None, NetParams(latent_dim=3, hidden=8),
+                     TrainConfig(epochs=2, batch_size=4, progress=True, desc="t"))
+    assert [h["split"] for h in res.history] == ["train", "train"]
+    assert all(math.isnan(h["cel"]) and math.isfinite(h["mmd"]) for h in res.history)
+    assert res.seconds > 0
+
+
+@pytest.mark.skipif(not __import__("os").environ.get("REGEN_TEST_COMPILE"),
+                    reason="torch.compile build takes 10-40 s; set REGEN_TEST_COMPILE=1")
+def test_compiled_mmd_kernel_matches_eager():
+    g = torch.Generator().manual_seed(0)
+    q = torch.randn(6, 8, 4, generator=g, requires_grad=True)
+    p = torch.randn(6, 8, 4, generator=g, requires_grad=True)
+    from regen_bench.nets.losses import compute_mmd_per_step
+    a = compute_mmd_per_step(q, p)
+    b = compute_mmd_per_step(q, p, compiled=True)
+    torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)
+    ga = torch.autograd.grad(a.sum(), (q, p))
+    gb = torch.autograd.grad(b.sum(), (q, p))
+    for x, y in zip(ga, gb):
+        torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-4)
+    data = make_toy_set(np.random.default_rng(9), 8, 6, 5, 3)
+    res = train_rwae(data, None, NetParams(latent_dim=3, hidden=8),
+                     TrainConfig(epochs=2, batch_size=4, compile=True))
+    assert res.status == "done" and not res.model.compile_kernels

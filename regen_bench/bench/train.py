@@ -63,7 +63,8 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
                                           model.enc_x.bias)), model.p_drop, model.training)
         # (the MLP components' own dropout layers run with bernoulli masks here too)
         mu, s = model.enc_out(h).split(d_z, -1)
-        z = mu + (F.softplus(s) + SIGMA_FLOOR) * torch.randn_like(mu)
+        eps = torch.randn_like(mu) if model.training else torch.zeros_like(mu)
+        z = mu + (F.softplus(s) + SIGMA_FLOOR) * eps
         mu_p, s_p = model.prior(z_prev).split(d_z, -1)
         zp = mu_p + (F.softplus(s_p) + SIGMA_FLOOR) * torch.randn_like(mu_p)
         parts = [z, z_prev]
@@ -79,7 +80,7 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
                           torch.stack(cel) if cel else None)
 
 
-VARIANTS = ("naive", "vectorised", "fused_grad", "fast_dropout", "default")
+VARIANTS = ("naive", "vectorised", "fused_grad", "fast_dropout", "default", "compiled")
 VARIANT_HELP = {
     "naive": "everything inside the per-step loop, plain autograd, bernoulli dropout, Adam",
     "vectorised": "x-part precomputed, prior/head/decoder/losses/MMD after the loop "
@@ -87,6 +88,7 @@ VARIANT_HELP = {
     "fused_grad": "+ hand-written BPTT for the recurrence and analytic MMD-kernel gradient",
     "fast_dropout": "+ integer-slicing dropout masks instead of bernoulli_",
     "default": "+ fused Adam (what train_rwae runs)",
+    "compiled": "+ torch.compile'd MMD kernel (TrainConfig(compile=True))",
 }
 
 
@@ -99,7 +101,8 @@ def _build(kind: str, dofs: int, latent: int, hidden: int, variant: str):
     else:
         model = RWAE(dofs, latent, hidden, N_CLASSES if kind == "mtl_rwae" else 0, 0.1, 1.0)
         model.use_fused = VARIANTS.index(variant) >= VARIANTS.index("fused_grad")
-    fused_adam = variant == "default"
+        model.compile_kernels = variant == "compiled"
+    fused_adam = VARIANTS.index(variant) >= VARIANTS.index("default")
     opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=fused_adam or None)
     return model, opt
 

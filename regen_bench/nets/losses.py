@@ -65,11 +65,16 @@ class _MmdImq(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, x, w, scales):
+    def forward(ctx, x, w, scales, compiled=False):
+        need_grad = ctx.needs_input_grad[0]
+        if compiled:
+            out, g = _compiled_kernel()(x, w, tuple(scales), need_grad)
+            if need_grad:
+                ctx.save_for_backward(x, g)
+            return out
         sq = (x * x).sum(-1)
         d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
         d.clamp_min_(0.0)
-        need_grad = ctx.needs_input_grad[0]
         k = dk = None
         r = torch.empty_like(d)
         for c in scales:
@@ -91,7 +96,31 @@ class _MmdImq(torch.autograd.Function):
         x, g = ctx.saved_tensors
         g = g * grad_out.view(-1, 1, 1)
         grad_x = torch.baddbmm(g.sum(2, keepdim=True) * x, g, x, alpha=-1.0).mul_(4.0)
-        return grad_x, None, None
+        return grad_x, None, None, None
+
+
+def _mmd_kernel(x, w, scales, need_grad):
+    """Traceable twin of ``_MmdImq.forward``: (out ``(T,)``, W * dk/dd or None)."""
+    sq = (x * x).sum(-1)
+    d = (sq.unsqueeze(2) + sq.unsqueeze(1) - 2.0 * torch.bmm(x, x.transpose(1, 2))).clamp_min(0.0)
+    k = torch.zeros_like(d)
+    dk = torch.zeros_like(d)
+    for c in scales:
+        r = 1.0 / (d + c)
+        k = k + c * r
+        if need_grad:
+            dk = dk - c * r * r
+    return (k * w).sum((1, 2)), (dk * w if need_grad else None)
+
+
+_COMPILED: list = []
+
+
+def _compiled_kernel():
+    """``torch.compile`` of :func:`_mmd_kernel` (one fused C++ loop; built on first use)."""
+    if not _COMPILED:
+        _COMPILED.append(torch.compile(_mmd_kernel, dynamic=True))
+    return _COMPILED[0]
 
 
 _BLOCK_CACHE: dict = {}
@@ -114,7 +143,10 @@ def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> torch.Tensor:
         same = (idx.unsqueeze(0) == idx.unsqueeze(1)).to(dtype)
         cross = 1.0 - same
         if unbiased:
-            same = same - torch.eye(2 * n_seq, dtype=dtype, device=device)
+            eye = torch.eye(2 * n_seq, dtype=dtype, device=device)
+            same = same - eye
+            # the paired (q_i, p_i): p_i comes from Prior(z_{i,t-1}) of the same sequence
+            cross = cross - eye.roll(n_seq, dims=1)
         hit = torch.stack([same.reshape(-1), cross.reshape(-1)])
         _BLOCK_CACHE[key] = hit
     return hit
@@ -122,7 +154,8 @@ def _block_masks(n_seq: int, unbiased: bool, dtype, device) -> torch.Tensor:
 
 def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | None = None,
                          scales: Sequence[float] = IMQ_SCALES, scale_by_dim: bool = True,
-                         unbiased: bool = True, fused: bool = True) -> torch.Tensor:
+                         unbiased: bool = True, fused: bool = True,
+                         compiled: bool = False) -> torch.Tensor:
     """MMD^2 between encodings and prior samples at every timestep (eq. 2.1).
 
     q: ``(n_steps, n_seq, D_z)`` encodings (samples of Q_{z_t}).
@@ -131,11 +164,18 @@ def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | 
     Returns ``(n_steps,)``: at step t the estimate over the n_t valid
     sequences; 0 where n_t < 2.
 
-    ``unbiased`` (default, as in WAE): off-diagonal means for the QQ and PP
-    terms, the full mean for the QP term; ~0 in expectation for two samples
-    of one distribution. ``unbiased=False``: the V-statistic (all pairs),
+    ``unbiased`` (default): off-diagonal means for all three terms (the
+    U-statistic over sequences). WAE's estimator takes the full mean for the
+    QP term; here the pairs (q_i, p_i) are dependent - the prior sample p_i
+    is drawn from Prior(z_{i,t-1}) of the same sequence - and including them
+    biases the estimate negative (the prior tracking its own sequence would
+    "lower" the MMD). ~0 in expectation for two independent samples of one
+    distribution. ``unbiased=False``: the V-statistic (all pairs),
     exactly 0 for identical sample sets and never negative. ``fused=False``:
     the same numbers through plain autograd (reference and benchmark).
+    ``compiled=True``: the fused path's kernel through ``torch.compile``
+    (needs a C++ compiler; tens of seconds to build once per process and
+    shape family, then about 3x faster than the eager kernel).
     """
     if q.shape != p.shape or q.dim() != 3:
         raise ValueError(f"q and p must both be (n_steps, n_seq, D_z); got {tuple(q.shape)} "
@@ -152,7 +192,7 @@ def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | 
         ok = n >= 2
         safe_n = torch.where(ok, n, torch.full_like(n, 2.0))
         a = 1.0 / (safe_n * (safe_n - 1.0)) if unbiased else 1.0 / (safe_n * safe_n)
-        b = torch.where(ok, 1.0 / (safe_n * safe_n), torch.zeros_like(n))
+        b = torch.where(ok, a, torch.zeros_like(n))
         a = torch.where(ok, a, torch.zeros_like(n))
         blocks = _block_masks(n_seq, unbiased, q.dtype, q.device)     # (2, 4N^2)
         full = mask is None or bool(m.all())
@@ -168,7 +208,7 @@ def compute_mmd_per_step(q: torch.Tensor, p: torch.Tensor, mask: torch.Tensor | 
     if not fused:
         k = imq_kernel_mixture(_pairwise_sq_dist(x), torch.tensor(c, dtype=x.dtype))
         return (k * w).sum((1, 2))
-    return _MmdImq.apply(x, w, c)
+    return _MmdImq.apply(x, w, c, compiled)
 
 
 def compute_mmd(q: torch.Tensor, p: torch.Tensor, scales: Sequence[float] = IMQ_SCALES,

@@ -214,6 +214,7 @@ class RWAE(nn.Module):
         self.head = _mlp(latent_dim, hidden, n_classes, dropout) if n_classes else None
         self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
         self.use_fused = True  # hand-written BPTT + analytic MMD gradient (False: plain autograd)
+        self.compile_kernels = False  # torch.compile the MMD kernel (see compute_mmd_per_step)
 
     # ------------------------------------------------------------------ core
     def _encode_tm(self, x_tm: torch.Tensor, sample: bool) -> torch.Tensor:
@@ -293,7 +294,8 @@ class RWAE(nn.Module):
         out = self.forward_tm(x_tm, sample, prior_eps_generator)
         recon = compute_recon_per_frame(x_tm, out["x_hat"])
         mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
-                                   scale_by_dim=self.mmd_scale_by_dim, fused=self.use_fused)
+                                   scale_by_dim=self.mmd_scale_by_dim, fused=self.use_fused,
+                                   compiled=self.compile_kernels and self.use_fused)
         cel = None
         if self.head is not None:
             if targets_tm is None:

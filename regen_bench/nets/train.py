@@ -142,7 +142,13 @@ class NetParams:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """How to train: epochs, batch size, early stopping (None = off), seed, device."""
+    """How to train: epochs, batch size, early stopping (None = off), seed, device.
+
+    progress: show a tqdm bar (epoch, losses); desc: its label. compile:
+    ``torch.compile`` the RWAE's MMD kernel (about 15 % off a CPU training
+    step; costs a one-off build of several seconds per process, cached on
+    disk by torch; needs a C++ compiler) - worth it for long runs, off in tests.
+    """
 
     epochs: int = 750
     batch_size: int = 40
@@ -151,6 +157,7 @@ class TrainConfig:
     device: str = "cpu"
     progress: bool = False
     desc: str = ""
+    compile: bool = False
 
 
 @dataclass
@@ -277,6 +284,8 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
          cfg: TrainConfig, dev: torch.device, weights, need_targets: bool,
          kind: str) -> TrainResult:
     t0 = time.perf_counter()
+    if isinstance(model, RWAE):
+        model.compile_kernels = bool(cfg.compile)
     tr = _DeviceSet(train, dev, need_targets)
     va = None if val is None else _DeviceSet(val, dev, need_targets)
     opt = torch.optim.Adam(model.parameters(), lr=lr, **_adam_kwargs(dev))
@@ -336,6 +345,8 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
     if best_state is not None:
         model.load_state_dict(best_state)
     model = model.cpu().eval()
+    if isinstance(model, RWAE):
+        model.compile_kernels = False
     seconds = time.perf_counter() - t0
     if status == "failed":
         log.warning("%s failed: %s", kind, reason)

@@ -1,0 +1,40 @@
+"""Smoke test of ``python -m regen_bench.bench train`` (tiny sizes)."""
+
+import csv
+import json
+
+import torch
+
+from regen_bench.bench import train as bench_train
+
+torch.set_num_threads(1)
+
+
+def test_bench_train_writes_csv_and_json(tmp_path, capsys):
+    rc = bench_train.main(["--repeats", "1", "--steps", "5", "--batch", "8", "--dofs", "6",
+                           "--latent", "3", "--hidden", "8", "--epoch-seqs", "16",
+                           "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    rows = json.loads(capsys.readouterr().out)["train"]
+    assert [r["model"] for r in rows] == ["rwae", "mtl_rwae", "classifier"]
+    for r in rows:
+        assert set(r) == {"model", "batch", "steps", "dofs", "latent", "ms_per_step",
+                          "ms_per_epoch"}
+        assert r["ms_per_step"] > 0 and r["ms_per_epoch"] > 0
+    with open(tmp_path / "train.csv") as f:
+        assert len(list(csv.DictReader(f))) == 3
+
+
+def test_naive_and_fast_variants_agree_on_the_loss_without_randomness():
+    # eval mode + eps = 0: the per-step baseline computes the same loss as the model
+    step_model, _ = bench_train._build("mtl_rwae", 6, 3, 8, "default")
+    step_model.eval()
+    x, mask, y = bench_train._make_batch(5, 7, 6)
+    gen = torch.Generator().manual_seed(0)
+    fast, _ = step_model.compute_loss_tm(x, mask, y, sample=False, prior_eps_generator=gen)
+    # the naive loss draws its own eps; compare only the deterministic terms
+    torch.manual_seed(0)
+    with torch.no_grad():
+        naive = bench_train._naive_loss(step_model, x, mask, y)
+    for k in ("recon", "cel"):
+        torch.testing.assert_close(naive[k], fast[k], atol=1e-5, rtol=1e-5)
