@@ -114,7 +114,7 @@ def run_cell(cfg) -> float | None:
             summary = compute_cell(spec, tmp, job_dir)
             seconds = time.perf_counter() - t0
             write_status(tmp, status="done", reason="", cell=spec.cell, sweep=spec.sweep_name,
-                         seconds=seconds)
+                         seconds=seconds, axes=_axes(spec))
             log.info("cell %s done in %.1f s (%s)", spec.cell, seconds, summary)
         except Exception as exc:  # recorded, not fatal: the sweep goes on
             seconds = time.perf_counter() - t0
@@ -125,9 +125,13 @@ def run_cell(cfg) -> float | None:
                     p.unlink()
             write_json(tmp / "record.json", _base_record(spec, None))
             write_status(tmp, status="failed", reason=reason, cell=spec.cell, sweep=spec.sweep_name,
-                         seconds=seconds)
+                         seconds=seconds, axes=_axes(spec))
         _publish(tmp, out_dir)
     return seconds
+
+
+def _axes(spec: CellSpec) -> dict:
+    return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name}
 
 
 def _ensure(p: Path) -> Path:
@@ -358,8 +362,7 @@ def _environment() -> dict:
 
 def _base_record(spec: CellSpec, ds) -> dict:
     return {"format_version": FORMAT_VERSION, "cell": spec.cell, "sweep": spec.sweep_name,
-            "axes": {"data": spec.data["name"], "segmentation": spec.segmentation_name,
-                     "model": spec.model_name},
+            "axes": _axes(spec),
             "config": spec.extra.get("config", {}), "seed": spec.seed,
             "refit_seeds": [derive_seed(spec.seed, "refit", s) for s in range(spec.refit_seeds)],
             "search_space": spec.space, "environment": _environment(),
@@ -388,7 +391,7 @@ def _write_record(spec, out, ds, prep, searches, stages, metric_rows, per_class_
             trial_rows.append(row)
         for h in meta["history"]:
             hist_rows.append({"cell": spec.cell, **h})
-    rec.update({"best_params": best, "classes": list(prep.class_names),
+    rec.update({"best_params": best, "classes": list(prep.class_names), "class_names": list(prep.class_names),
                 "class_cyclic": [bool(c) for c in prep.class_cyclic],
                 "interaction_names": list(prep.interaction_names), "stages": stages,
                 "timings": {"cell_seconds": seconds}, "fps": prep.fps,

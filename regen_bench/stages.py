@@ -243,4 +243,5 @@ def bip_config(spec: CellSpec):
     return BipConfig(mode=str(b["mode"]), criterion=str(b["criterion"]),
                      candidates=tuple(tuple(c) for c in b["candidates"]),
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
-                     controlled_noise=float(b["controlled_noise"]))
+                     controlled_noise=float(b["controlled_noise"]),
+                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", True)))

@@ -99,6 +99,7 @@ class BipFilter:
         self._obs_index = slice(int(obs[0]), int(obs[0]) + m) if contiguous else obs
         self._active = np.zeros(d, dtype=bool)
         self._active[obs] = True
+        self._noise_scale = float(noise_scale)
         noise = np.asarray(primitive.noise, dtype=np.float64) * float(noise_scale)
         self._noise_obs = np.ascontiguousarray(noise[obs])
         self._noise_full = np.where(self._active, noise, float(controlled_noise))
@@ -189,21 +190,49 @@ class BipFilter:
         (D * B,), weight_cov (D * B, D * B))``.
         """
         y_obs = self._observation(observation)
+        if self.impl == "factored":
+            return self._step(y_obs, self._obs_index, self.observed_dofs, self._noise_obs, self._subspace_obs)
+        return self._step(y_obs, self._obs_index, self.observed_dofs, self._noise_obs, None)
+
+    def step_all(self, observation) -> StepResult:
+        """Condition on one observation of EVERY DOF ``(D,)``, e.g. the controlled agent's known
+        pose when a primitive starts (the robot knows where it is). Same predict/update as
+        :meth:`step`, with all rows observed and the controlled rows' noise estimated like the
+        observed ones'."""
+        y = np.asarray(observation, dtype=np.float64).reshape(-1)
+        if y.shape[0] != self._n_dofs:
+            raise ValueError(f"observation: expected shape ({self._n_dofs},), found {y.shape}")
+        if not hasattr(self, "_all_noise"):
+            d = self._n_dofs
+            self._all_noise = np.ascontiguousarray(np.asarray(self.primitive.noise, dtype=np.float64)
+                                                   * self._noise_scale)
+            if self.impl == "factored":
+                k = self._subspace.shape[1]
+                self._all_subspace_obs = np.ascontiguousarray(
+                    self._subspace.reshape(d, self._b, k).transpose(0, 2, 1))
+            else:
+                self._all_subspace_obs = None
+        if self.mode == "reference":
+            raise ValueError("step_all: only the robust mode supports observing every DOF")
+        return self._step(y, slice(0, self._n_dofs), np.arange(self._n_dofs), self._all_noise,
+                          self._all_subspace_obs)
+
+    def _step(self, y_obs, obs_index, observed_dofs, noise_obs, subspace_obs) -> StepResult:
         basis, d = self.primitive.basis, self._n_dofs
         mean, cov = ekf.predict(self._mean, self._cov, self.time_delta, self.process_var)
         mean[0] = min(max(mean[0], 0.0), 1.0)        # predicted phase clipped (fresh array)
         self._predicted = mean
         if self.impl == "factored":
-            mean, cov = ekf.update_factored(mean, cov, basis, self._subspace_obs, self._subspace,
-                                            self._obs_index, y_obs, self._noise_obs)
+            mean, cov = ekf.update_factored(mean, cov, basis, subspace_obs, self._subspace,
+                                            obs_index, y_obs, noise_obs)
         else:
             h = ekf.measurement_jacobian(basis, mean[0], mean[2:], d)
             if self.mode == "reference":
                 y = np.zeros(d)
-                y[self.observed_dofs] = y_obs
+                y[observed_dofs] = y_obs
                 mean, cov = ekf.update_reference(mean, cov, h, y, self._noise_full, self._active)
             else:
-                mean, cov = ekf.update_robust(mean, cov, h[self.observed_dofs], y_obs, self._noise_obs)
+                mean, cov = ekf.update_robust(mean, cov, h[observed_dofs], y_obs, noise_obs)
         if self.cyclic and mean[0] >= 1.0:          # roll over (update output is a fresh array)
             mean[0] -= 1.0
         mean[0] = min(max(mean[0], 0.0), 1.0)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from regen_bench.pipeline.gating import GateConfig
-from regen_bench.pipeline.library import BipConfig, PrimitiveLibrary
+from regen_bench.pipeline.library import BipConfig, PrimitiveLibrary, fit_noise
 
 __all__ = ["save_library", "load_library", "save_pipeline", "load_pipeline"]
 
@@ -33,7 +33,7 @@ def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observe
         "config": {"mode": config.mode, "criterion": config.criterion,
                    "candidates": [list(c) for c in config.candidates],
                    "process_var": config.process_var, "noise_scale": config.noise_scale,
-                   "controlled_noise": config.controlled_noise},
+                   "controlled_noise": config.controlled_noise, "noise_floor": config.noise_floor, "anchor": config.anchor},
         "selection": library.selection,
     })
 
@@ -62,7 +62,8 @@ def load_library(directory: Path) -> PrimitiveLibrary:
     c = meta["config"]
     config = BipConfig(mode=c["mode"], criterion=c["criterion"],
                        candidates=tuple(tuple(x) for x in c["candidates"]), process_var=c["process_var"],
-                       noise_scale=c["noise_scale"], controlled_noise=c["controlled_noise"])
+                       noise_scale=c["noise_scale"], controlled_noise=c["controlled_noise"],
+                       noise_floor=c.get("noise_floor", 1e-3), anchor=bool(c.get("anchor", True)))
     prims = []
     n_dofs = None
     for k, spec in enumerate(meta["basis"]):
@@ -73,8 +74,9 @@ def load_library(directory: Path) -> PrimitiveLibrary:
         n_dofs = demos[0].shape[1]
         kind, deg, scale, start, end = spec
         basis = make_basis(kind, degree=deg, scale=scale, start=start, end=end)
-        prims.append(fit_primitive(demos, basis, phase_offsets=[tuple(o) for o in meta["offsets"][k]],
-                                   cyclic=bool(meta["cyclic"][k])))
+        offs = [tuple(o) for o in meta["offsets"][k]]
+        prims.append(fit_primitive(demos, basis, phase_offsets=offs, cyclic=bool(meta["cyclic"][k]),
+                                   noise=fit_noise(demos, basis, offs, config.noise_floor)))
     return PrimitiveLibrary(primitives=tuple(prims), class_names=tuple(meta["class_names"]),
                             cyclic=tuple(meta["cyclic"]), n_observed=int(meta["n_observed"]),
                             n_controlled=int(n_dofs - meta["n_observed"]), config=config,

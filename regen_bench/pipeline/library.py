@@ -15,16 +15,23 @@ from typing import Sequence
 
 import numpy as np
 
-from regen_bench.bip import BipFilter, fit_primitive, make_basis, select_basis
+from regen_bench.bip import BipFilter, estimate_observation_noise, fit_primitive, make_basis, select_basis
 
-__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "build_library"]
+__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "build_library", "fit_noise"]
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class BipConfig:
-    """BIP settings; ``candidates`` are ``(type, degree, scale)`` triples."""
+    """BIP settings; ``candidates`` are ``(type, degree, scale)`` triples.
+
+    anchor: when a primitive starts, condition it once on every DOF, i.e. on the
+    observed agent AND the controlled agent's current pose, which a robot knows
+    (its own joint state). Without it (the thesis's setting) the controlled
+    agent's per-subject offsets are unobservable and the BIP predicts the
+    population mean for them.
+    """
 
     mode: str = "robust"
     criterion: str = "aic"
@@ -32,6 +39,8 @@ class BipConfig:
     process_var: float = 1e-8
     noise_scale: float = 1.0
     controlled_noise: float = 1e4
+    noise_floor: float = 1e-3
+    anchor: bool = True
 
     def __post_init__(self):
         if self.mode not in ("robust", "reference"):
@@ -118,7 +127,8 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
         else:
             t, deg, s = cands[0]
             basis = make_basis(t, degree=deg, scale=s)
-        prim = fit_primitive(d, basis, phase_offsets=list(offsets[k]), cyclic=bool(cyclic[k]))
+        noise = fit_noise(d, basis, list(offsets[k]), config.noise_floor)
+        prim = fit_primitive(d, basis, phase_offsets=list(offsets[k]), cyclic=bool(cyclic[k]), noise=noise)
         prims.append(prim)
         choices.append(_describe_basis(basis))
     if n_dofs is None:
@@ -127,6 +137,13 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
                             cyclic=tuple(bool(c) for c in cyclic), n_observed=int(n_observed),
                             n_controlled=int(n_dofs - n_observed), config=config,
                             basis_choice=tuple(choices), n_demos=tuple(counts), selection=selection)
+
+
+def fit_noise(demos, basis, offsets, floor: float) -> np.ndarray:
+    """Per-DOF observation noise ``(n_dofs,)``: the basis-regression MSE over the demos
+    (as the reference estimates it), floored at ``floor``: short segments fit exactly
+    and a zero noise would make the innovation covariance singular."""
+    return np.maximum(estimate_observation_noise(demos, basis, phase_offsets=offsets), float(floor))
 
 
 def _describe_basis(basis) -> str:

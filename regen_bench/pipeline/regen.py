@@ -63,8 +63,9 @@ class Perception:
         """The controlled agent's representation at t -> normalised joints ``(D_c,)``."""
         return rep_t
 
-    def initial_representation(self, n: int) -> np.ndarray:
-        return np.zeros(n)
+    def represent_controlled(self, x: np.ndarray) -> np.ndarray:
+        """The BIP representation of a controlled-agent pose ``(D_c,)`` normalised (raw: itself)."""
+        return np.asarray(x, dtype=np.float64)
 
 
 class MtlPerception(Perception):
@@ -88,6 +89,10 @@ class MtlPerception(Perception):
 
     def decode(self, rep_t, rep_prev):
         return self.net.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+
+    def represent_controlled(self, x):
+        z, _, _ = self.net.step(x, self.net.initial_state())
+        return np.asarray(z, dtype=np.float64)
 
 
 class SeparatePerception(Perception):
@@ -113,6 +118,10 @@ class SeparatePerception(Perception):
 
     def decode(self, rep_t, rep_prev):
         return self.rwae.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+
+    def represent_controlled(self, x):
+        z, _, _ = self.rwae.step(x, self.rwae.initial_state())
+        return np.asarray(z, dtype=np.float64)
 
 
 class RawPerception(Perception):
@@ -146,17 +155,19 @@ class Conditioner:
     def __init__(self, library: PrimitiveLibrary, gate: GateConfig, perception: Perception):
         self.library, self.gate, self.perception = library, gate, perception
         self._filters: dict[int, object] = {}
-        self.reset(np.zeros(library.n_controlled), np.zeros(0))
+        self.current, self.inferred_last, self.phase = None, False, None
+        self.command = self.rep_prev = None  # set by reset(initial_command)
+        self._anchor = np.empty(library.n_observed + library.n_controlled)
 
-    def reset(self, initial_command_normalised: np.ndarray, initial_rep: np.ndarray | None = None):
+    def reset(self, initial_command_normalised: np.ndarray):
         """Start an interaction; the robot holds ``initial_command`` until the first inference."""
         self.current: int | None = None
         self.inferred_last = False
         self.phase: float | None = None
         self.command = np.array(initial_command_normalised, dtype=np.float64)
-        n = self.library.n_controlled
-        self.rep_prev = (np.zeros(n) if initial_rep is None or initial_rep.size == 0
-                         else np.array(initial_rep, dtype=np.float64))
+        # the controlled agent's representation of its current pose (latent: encoded once)
+        self.rep_prev = self.perception.represent_controlled(self.command)
+        self._anchor = np.empty(self.library.n_observed + self.library.n_controlled)
 
     def _usable(self, k):
         return k is not None and self.library.primitives[k] is not None
@@ -171,15 +182,25 @@ class Conditioner:
             self.inferred_last = False
             return decision, None, self.command, 0.0
         t0 = time.perf_counter()
-        if k != self.current:
-            # switching to a different primitive starts its filter fresh
+        if k != self.current or not self.inferred_last:
+            # switching to a different primitive (or resuming after a pause) starts its filter fresh
             filt = self._filters.get(k)
             if filt is None:
                 filt = self._filters[k] = self.library.make_filter(k)
             filt.reset()
             self.current = k
-        filt = self._filters[k]
-        phase, _, _ = filt.step(rep_t[: self.library.n_observed])
+            filt = self._filters[k]
+            if self.library.config.anchor:
+                # the robot knows its own pose: condition the fresh primitive on it once
+                n_o = self.library.n_observed
+                self._anchor[:n_o] = rep_t[:n_o]
+                self._anchor[n_o:] = self.rep_prev
+                phase, _, _ = filt.step_all(self._anchor)
+            else:
+                phase, _, _ = filt.step(rep_t[: self.library.n_observed])
+        else:
+            filt = self._filters[k]
+            phase, _, _ = filt.step(rep_t[: self.library.n_observed])
         pred = filt.predict_current()
         bip_seconds = time.perf_counter() - t0
         rep_c = np.asarray(pred[self.library.n_observed:], dtype=np.float64)

@@ -3,7 +3,7 @@
 A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 
 ``status.json``
-    ``{"format_version", "status": "done"|"failed", "reason", "cell", "sweep", "seconds"}``
+    ``{"format_version", "status": "done"|"failed", "reason", "cell", "sweep", "seconds", "axes"}``
 ``record.json``
     resolved config, axes (data/segmentation/model), seeds, best parameters,
     search space, dataset description + fingerprint, class names, stages
@@ -109,6 +109,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -136,13 +137,13 @@ def write_csv(path: str | os.PathLike, frame: pd.DataFrame) -> Path:
 
 
 def write_status(cell_dir: str | os.PathLike, *, status: str, reason: str, cell: str,
-                 sweep: str, seconds: float) -> Path:
+                 sweep: str, seconds: float, axes: Mapping[str, str] | None = None) -> Path:
     """Write ``status.json`` last: it marks the cell directory complete."""
     if status not in ("done", "failed"):
         raise ValueError(f"status must be 'done' or 'failed', got {status!r}")
     return write_json(Path(cell_dir) / "status.json", {
         "format_version": FORMAT_VERSION, "status": status, "reason": reason,
-        "cell": cell, "sweep": sweep, "seconds": float(seconds)})
+        "cell": cell, "sweep": sweep, "seconds": float(seconds), "axes": dict(axes or {})})
 
 
 def write_examples(path: str | os.PathLike, examples: list[Mapping[str, Any]], *, fps: float,
