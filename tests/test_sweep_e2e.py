@@ -46,7 +46,7 @@ def _cells(results: Path):
 
 
 def _metrics(cell_dir: Path) -> pd.DataFrame:
-    return pd.read_csv(cell_dir / "metrics.csv")
+    return pd.read_csv(cell_dir / "metrics.csv", dtype={"table": str})
 
 
 def _value(frame, table, mode, metric):

@@ -19,6 +19,7 @@ def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observe
     from regen_bench.cache import save_arrays, save_json
 
     directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
     arrays = {}
     for k, d in enumerate(demos):
         for i, demo in enumerate(d):

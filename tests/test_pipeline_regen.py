@@ -1,0 +1,108 @@
+"""The ReGen pipeline on synthetic data: BIP vs hold-still, streaming == batch, artifacts round trip."""
+
+import numpy as np
+import pytest
+import torch
+
+from regen_bench.data import load_dataset, prepare_dataset
+from regen_bench.evaluation import evaluate_pipeline, run_interaction, stream_interaction
+from regen_bench.nets import Classifier, RWAE, limit_threads
+from regen_bench.pipeline import (BipConfig, GateConfig, MtlPerception, RawPerception, ReGenPipeline,
+                                  build_library, collect_demos)
+from regen_bench.pipeline.artifacts import load_pipeline, save_library, save_pipeline
+
+CANDIDATES = (("gaussian", 3, 0.08), ("gaussian", 4, 0.05), ("polynomial", 3, None))
+
+
+@pytest.fixture(scope="module")
+def prep():
+    limit_threads(1)
+    return prepare_dataset(load_dataset("synthetic", seed=0, n_recordings=96), setting="seg", seed=0)
+
+
+def _library(prep, observed, controlled, anchor=True):
+    demos, offsets = collect_demos(prep.segments, observed, controlled, prep.train_idx, len(prep.class_names))
+    cfg = BipConfig(candidates=CANDIDATES, criterion="bic", anchor=anchor)
+    return build_library(demos, offsets, prep.class_names, prep.class_cyclic, observed[0].shape[1], cfg), \
+        demos, offsets, cfg
+
+
+def _untrained_classifier(prep, seed=0):
+    torch.manual_seed(seed)
+    return Classifier(prep.observed[0].shape[1], len(prep.class_names), hidden=16, dropout=0.0).eval()
+
+
+def _hold_mse(prep):
+    return float(np.mean(np.concatenate([((prep.controlled[i][0] - prep.controlled[i]) ** 2).ravel()
+                                         for i in prep.test_idx])))
+
+
+def test_raw_bip_with_optimal_classification_beats_holding_still(prep):
+    lib, *_ = _library(prep, list(prep.observed), list(prep.controlled))
+    pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(),
+                         prep.norm_observed, prep.norm_controlled)
+    test = list(prep.test_idx)
+    res, _ = evaluate_pipeline(pipe, [prep.observed[i] for i in test], [prep.controlled[i] for i in test],
+                               [prep.raw_controlled[i] for i in test], [prep.raw_observed[i] for i in test],
+                               [prep.targets[i] for i in test], fps=prep.fps, stream=False)
+    hold = _hold_mse(prep)
+    assert res["optimal"]["coverage"] == 1.0
+    # measured: about 0.02 vs 0.22 (seed 0, 96 recordings); the bound leaves a wide margin
+    assert res["optimal"]["bip_mse"] < 0.5 * hold, (res["optimal"]["bip_mse"], hold)
+
+
+def test_streaming_equals_batch_step_by_step(prep):
+    torch.manual_seed(1)
+    net = RWAE(prep.observed[0].shape[1], latent_dim=6, hidden=16, n_classes=len(prep.class_names),
+               dropout=0.0).eval()
+    obs = [net.encode(x).astype(np.float64) for x in prep.observed]
+    ctl = [net.encode(x).astype(np.float64) for x in prep.controlled]
+    lib, *_ = _library(prep, obs, ctl)
+    pipe = ReGenPipeline(MtlPerception(net), lib, GateConfig(y_threshold=0.0), prep.norm_observed,
+                         prep.norm_controlled)
+    for i in list(prep.test_idx)[:4]:
+        batch = run_interaction(pipe, prep.observed[i], prep.controlled[i][0])
+        cmds, prims, phases, secs = stream_interaction(pipe, prep.raw_observed[i], prep.raw_controlled[i][0])
+        np.testing.assert_array_equal(batch.primitives, prims)
+        # the networks run in float32: whole-sequence and step-wise passes round differently
+        np.testing.assert_allclose(batch.phases, phases, rtol=0, atol=1e-5, equal_nan=True)
+        np.testing.assert_allclose(batch.commands, cmds, rtol=0, atol=1e-4)
+        assert (secs > 0).all()
+    assert (prims >= 0).any(), "with y_threshold 0 the gate infers at every step"
+
+
+def test_step_output_is_in_metres_and_reset_restores_the_start(prep):
+    lib, demos, offsets, cfg = _library(prep, list(prep.observed), list(prep.controlled))
+    pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(y_threshold=0.0),
+                         prep.norm_observed, prep.norm_controlled)
+    i = int(prep.test_idx[0])
+    start = prep.raw_controlled[i][0]
+    pipe.reset(start)
+    outs = [pipe.step(x) for x in prep.raw_observed[i][:5]]
+    assert outs[0].primitive is not None and outs[0].controlled.shape == start.shape
+    assert np.abs(outs[0].controlled - start).max() < 0.5  # metres, near the robot's own pose
+    assert all(o.bip_seconds > 0 and o.step_seconds >= o.bip_seconds for o in outs)
+    pipe.reset(start)
+    again = pipe.step(prep.raw_observed[i][0])
+    np.testing.assert_allclose(again.controlled, outs[0].controlled, atol=1e-12)
+
+
+def test_pipeline_round_trips_through_its_artifacts(prep, tmp_path):
+    lib, demos, offsets, cfg = _library(prep, list(prep.observed), list(prep.controlled))
+    save_library(tmp_path / "lib", demos, offsets, prep.class_names, prep.class_cyclic,
+                 prep.observed[0].shape[1], cfg, lib)
+    clf = _untrained_classifier(prep)
+    save_pipeline(tmp_path / "run", kind="cl", library_dir=tmp_path / "lib", nets={"classifier": clf},
+                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled,
+                  gate=GateConfig())
+    a = ReGenPipeline(RawPerception(clf), lib, GateConfig(), prep.norm_observed, prep.norm_controlled)
+    b = load_pipeline(tmp_path / "run")
+    i = int(prep.test_idx[1])
+    for p in (a, b):
+        p.reset(prep.raw_controlled[i][0])
+    for x in prep.raw_observed[i]:
+        oa, ob = a.step(x), b.step(x)
+        assert oa.primitive == ob.primitive
+        np.testing.assert_allclose(oa.controlled, ob.controlled, atol=1e-9)
+    with pytest.raises(ValueError, match="manifest"):
+        load_pipeline(tmp_path)
