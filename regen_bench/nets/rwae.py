@@ -7,7 +7,9 @@ The latent ``z_t`` is the recurrent state (no separate hidden state):
     CL(z_t)             -> softmax over K classes            (MTL only)
     Dec([z_t, z_{t-1}, CL(z_t)])  -> x_hat_t                 (CL part: MTL only)
 
-with ``z_{-1} = 0``. Every component is a two-layer MLP
+with ``z_{-1} = 0``. The MMD of eq. 2.1 compares, at each step, the batch's
+encodings z_t with its prior samples zp_t; gradients flow into both (the
+moving prior is learned jointly). Every component is a two-layer MLP
 ``Linear -> ReLU -> Dropout -> Linear`` of width ``hidden`` (Appendix B:
 shallow), one dropout probability for the whole model, ``sigma =
 softplus(.) + 1e-4``. Everything is causal: step t uses frames <= t only, so

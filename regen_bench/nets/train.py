@@ -166,8 +166,13 @@ class TrainResult:
 
     model: best checkpoint (by validation loss; by training loss without a
     validation set) on the CPU in eval mode. status: ``"done"`` or
-    ``"failed"`` (then ``reason`` says why). history: one dict per epoch and
-    split (``epoch, split, loss, recon, mmd, cel``; NaN for absent terms).
+    ``"failed"`` (then ``reason`` says why; the model is the best checkpoint
+    before the failure, or the weights just before the failing step if no
+    epoch completed). best_epoch:
+    0-based (-1 if none); best_val_loss: inf if none. history: one dict per
+    epoch and split (``epoch, split, loss, recon, mmd, cel``; NaN for absent
+    terms; "train" rows are the mean over the epoch's batches in training
+    mode, "val" rows the deterministic evaluation after the epoch).
     """
 
     model: nn.Module
@@ -365,6 +370,10 @@ def _adam_kwargs(dev: torch.device) -> dict:
 def _validate_common(train: SequenceSet, val: SequenceSet | None, cfg: TrainConfig) -> None:
     if not isinstance(train, SequenceSet):
         raise ValueError(f"train must be a SequenceSet; got {type(train).__name__}")
+    if train.n_seq < 1 or not train.mask.any():
+        raise ValueError("train has no valid frames")
+    if val is not None and (val.n_seq < 1 or not val.mask.any()):
+        raise ValueError("val has no valid frames (pass val=None to select on the training loss)")
     if val is not None and val.n_dofs != train.n_dofs:
         raise ValueError(f"val has {val.n_dofs} DOFs, train has {train.n_dofs}")
     if cfg.epochs < 1 or cfg.batch_size < 1:
