@@ -202,6 +202,14 @@ class BipFilter:
         y = np.asarray(observation, dtype=np.float64).reshape(-1)
         if y.shape[0] != self._n_dofs:
             raise ValueError(f"observation: expected shape ({self._n_dofs},), found {y.shape}")
+        self.prepare_step_all()
+        if self.mode == "reference":
+            raise ValueError("step_all: only the robust mode supports observing every DOF")
+        return self._step(y, slice(0, self._n_dofs), np.arange(self._n_dofs), self._all_noise,
+                          self._all_subspace_obs)
+
+    def prepare_step_all(self) -> None:
+        """Build what :meth:`step_all` needs now (once), so no step pays for it later."""
         if not hasattr(self, "_all_noise"):
             d = self._n_dofs
             self._all_noise = np.ascontiguousarray(np.asarray(self.primitive.noise, dtype=np.float64)
@@ -212,10 +220,6 @@ class BipFilter:
                     self._subspace.reshape(d, self._b, k).transpose(0, 2, 1))
             else:
                 self._all_subspace_obs = None
-        if self.mode == "reference":
-            raise ValueError("step_all: only the robust mode supports observing every DOF")
-        return self._step(y, slice(0, self._n_dofs), np.arange(self._n_dofs), self._all_noise,
-                          self._all_subspace_obs)
 
     def _step(self, y_obs, obs_index, observed_dofs, noise_obs, subspace_obs) -> StepResult:
         basis, d = self.primitive.basis, self._n_dofs

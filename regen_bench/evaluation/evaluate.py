@@ -18,7 +18,7 @@ import numpy as np
 from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix,
                                             cross_entropy, normalise_rows, per_class_scores,
                                             percentiles)
-from regen_bench.pipeline.regen import Conditioner, ReGenPipeline
+from regen_bench.pipeline.regen import ReGenPipeline
 
 __all__ = ["InteractionRun", "run_interaction", "evaluate_networks", "evaluate_pipeline",
            "stream_interaction"]
@@ -52,7 +52,7 @@ def run_interaction(pipeline: ReGenPipeline, observed: np.ndarray, initial_comma
     """
     rep, nn_probs = pipeline.perception.run(observed)
     probs = nn_probs if probs is None else probs
-    cond = Conditioner(pipeline.library, pipeline.gate, pipeline.perception)
+    cond = pipeline.conditioner  # same filters as the streaming path, reset per interaction
     cond.reset(initial_command)
     T = observed.shape[0]
     commands = np.empty((T, pipeline.library_controlled_dims()))

@@ -154,7 +154,13 @@ class Conditioner:
 
     def __init__(self, library: PrimitiveLibrary, gate: GateConfig, perception: Perception):
         self.library, self.gate, self.perception = library, gate, perception
+        # every filter is built up front: no allocation or set-up cost inside the control loop
         self._filters: dict[int, object] = {}
+        for k, prim in enumerate(library.primitives):
+            if prim is not None:
+                self._filters[k] = library.make_filter(k)
+                if library.config.anchor:
+                    self._filters[k].prepare_step_all()
         self.current, self.inferred_last, self.phase = None, False, None
         self.command = self.rep_prev = None  # set by reset(initial_command)
         self._anchor = np.empty(library.n_observed + library.n_controlled)
@@ -184,9 +190,7 @@ class Conditioner:
         t0 = time.perf_counter()
         if k != self.current or not self.inferred_last:
             # switching to a different primitive (or resuming after a pause) starts its filter fresh
-            filt = self._filters.get(k)
-            if filt is None:
-                filt = self._filters[k] = self.library.make_filter(k)
+            filt = self._filters[k]
             filt.reset()
             self.current = k
             filt = self._filters[k]
