@@ -5,8 +5,10 @@
 
 Default sizes: batch 40, 50 steps, 45 DOFs, D_z 16, hidden 64; an epoch is
 300 sequences (8 optimiser steps). One thread (the protocol runs jobs in
-parallel, one thread each). Writes ``train.csv`` (and ``train_ablation.csv``)
-under ``--out``; ``--json`` prints ``{"train": [...rows...]}`` to stdout.
+parallel, one thread each). Writes ``train.csv``, ``train_val.csv`` (one
+validation pass over 100 sequences) and, with ``--ablation``,
+``train_ablation.csv`` under ``--out``; ``--json`` prints ``{"train": [...rows...],
+"val": [...], "protocol_hours_1thread": h}`` to stdout.
 """
 
 from __future__ import annotations
@@ -29,10 +31,11 @@ from regen_bench.nets.losses import (combine_losses, compute_mmd_per_step,
                                      compute_recon_per_frame, compute_weighted_cel_per_frame)
 from regen_bench.nets import rwae as rwae_mod
 from regen_bench.nets.rwae import RWAE, SIGMA_FLOOR
-from regen_bench.nets.train import NetParams, SequenceSet, TrainConfig, train_classifier, train_rwae
+from regen_bench.nets.train import (NetParams, SequenceSet, TrainConfig, evaluate_classifier,
+                                    evaluate_rwae, train_classifier, train_rwae)
 
-__all__ = ["main", "make_step", "measure_step", "measure_steps", "measure_epoch", "protocol_hours",
-           "VARIANTS"]
+__all__ = ["main", "make_step", "measure_step", "measure_steps", "measure_epoch", "measure_val",
+           "protocol_hours", "VARIANTS"]
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +45,7 @@ EPOCH_SEQS = 300
 # Thesis protocol (Appendix A): 9 cells x (5 trials x 3 folds + refit), 750 epochs.
 MODELS_PER_CELL = 5 * 3 + 1
 EPOCHS = 750
+VAL_SEQS = 100  # a 3-fold validation part of ~300 sequences
 
 
 def _make_batch(batch: int, steps: int, dofs: int, seed: int = 0):
@@ -186,14 +190,40 @@ def measure_epoch(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, l
     return statistics.median(times)
 
 
-def protocol_hours(ms_epoch: dict[str, float]) -> float:
+def measure_val(kind: str, n_seq: int = VAL_SEQS, steps: int = 50, dofs: int = 45,
+                latent: int = 16, hidden: int = 64, repeats: int = 3) -> float:
+    """Median ms of one validation pass (``evaluate_*``) over ``n_seq`` sequences."""
+    rng = np.random.default_rng(2)
+    x = rng.standard_normal((n_seq, steps, dofs)).astype(np.float32)
+    data = SequenceSet(x, np.ones(x.shape[:2], bool), rng.integers(0, N_CLASSES, x.shape[:2]))
+    torch.manual_seed(0)
+    if kind == "classifier":
+        net = Classifier(dofs, N_CLASSES, hidden, 0.1)
+        run = lambda: evaluate_classifier(net, data)  # noqa: E731
+    else:
+        net = RWAE(dofs, latent, hidden, N_CLASSES if kind == "mtl_rwae" else 0, 0.1)
+        run = lambda: evaluate_rwae(net, data)  # noqa: E731
+    run()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run()
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
+def protocol_hours(ms_epoch: dict[str, float], ms_val: dict[str, float] | None = None) -> float:
     """Wall hours of the thesis protocol on one thread, sequentially.
 
     Per segmentation (3): MTL cell = MTL RWAE; RWAE + CL cell = RWAE + classifier;
-    CL cell = classifier; each cell trains 16 models for 750 epochs.
+    CL cell = classifier; each cell trains 16 models for 750 epochs, the 15
+    fold models with a validation pass per epoch (``ms_val``), the refit without.
     """
-    per_seg = ms_epoch["mtl_rwae"] + ms_epoch["rwae"] + 2 * ms_epoch["classifier"]
-    return 3 * per_seg * MODELS_PER_CELL * EPOCHS / 3.6e6
+    ms_val = ms_val or dict.fromkeys(ms_epoch, 0.0)
+    per_model = {k: MODELS_PER_CELL * ms_epoch[k] + (MODELS_PER_CELL - 1) * ms_val[k]
+                 for k in ms_epoch}
+    per_seg = per_model["mtl_rwae"] + per_model["rwae"] + 2 * per_model["classifier"]
+    return 3 * per_seg * EPOCHS / 3.6e6
 
 
 def _write_csv(path: Path, rows: list[dict], fields: list[str]) -> None:
@@ -236,12 +266,20 @@ def main(argv: list[str] | None = None) -> int:
                      "latent": args.latent if kind != "classifier" else 0,
                      "ms_per_step": round(ms_step, 3), "ms_per_epoch": round(ms_epoch, 2)})
         log.info("%-10s %8.3f ms/step %9.2f ms/epoch", kind, ms_step, ms_epoch)
-    hours = protocol_hours({r["model"]: r["ms_per_epoch"] for r in rows})
-    log.info("thesis protocol (9 cells x 16 models x 750 epochs x %d seqs), 1 thread, "
-             "sequential: %.2f h", EPOCH_SEQS, hours)
+    val_rows = []
+    for kind in ("rwae", "mtl_rwae", "classifier"):
+        ms = measure_val(kind, VAL_SEQS, args.steps, args.dofs, args.latent, args.hidden,
+                         repeats=max(1, args.repeats // 2))
+        val_rows.append({"model": kind, "sequences": VAL_SEQS, "ms_per_val": round(ms, 2)})
+        log.info("%-10s %8.2f ms per validation pass (%d sequences)", kind, ms, VAL_SEQS)
+    hours = protocol_hours({r["model"]: r["ms_per_epoch"] for r in rows},
+                           {r["model"]: r["ms_per_val"] for r in val_rows})
+    log.info("thesis protocol (9 cells x 16 models x 750 epochs x %d seqs + validation), "
+             "1 thread, sequential: %.2f h", args.epoch_seqs, hours)
     out = Path(args.out)
     _write_csv(out / "train.csv", rows, FIELDS)
-    result = {"train": rows}
+    _write_csv(out / "train_val.csv", val_rows, ["model", "sequences", "ms_per_val"])
+    result = {"train": rows, "val": val_rows, "protocol_hours_1thread": round(hours, 3)}
     if args.ablation:
         abl = []
         cases = [(k, v) for k in ("rwae", "mtl_rwae") for v in VARIANTS]

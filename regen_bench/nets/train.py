@@ -38,7 +38,11 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-EVAL_CHUNK = 256  # sequences per evaluation forward pass (bounds the MMD's (T, 2N, 2N) memory)
+# Sequences per evaluation forward pass. The MMD of a chunk costs O(T (2N)^2),
+# so chunks of the training batch size keep evaluation linear in the set size
+# (200 sequences: 37 ms instead of 159 ms in one chunk of 256) and estimate the
+# MMD on the same sample size as training does.
+EVAL_CHUNK = 40
 
 
 # --------------------------------------------------------------------- data
@@ -256,7 +260,8 @@ def _check_targets(data: SequenceSet | None, n_classes: int, name: str) -> None:
 
 
 @torch.no_grad()
-def _evaluate(model: nn.Module, ds: _DeviceSet, weights, seed: int = 0) -> dict[str, float]:
+def _evaluate(model: nn.Module, ds: _DeviceSet, weights, seed: int = 0,
+              chunk: int = EVAL_CHUNK) -> dict[str, float]:
     """Deterministic pass (eval mode; RWAE: z = mu, seeded prior samples)."""
     was = model.training
     model.eval()
@@ -266,8 +271,8 @@ def _evaluate(model: nn.Module, ds: _DeviceSet, weights, seed: int = 0) -> dict[
     n_frames = 0.0
     correct = 0.0
     try:
-        for start in range(0, ds.n, EVAL_CHUNK):
-            idx = np.arange(start, min(ds.n, start + EVAL_CHUNK))
+        for start in range(0, ds.n, chunk):
+            idx = np.arange(start, min(ds.n, start + chunk))
             xb, mb, yb = ds.batch(idx)
             terms, out = model.compute_loss_tm(xb, mb, yb, weights, sample=False,
                                                prior_eps_generator=gen)
@@ -328,7 +333,7 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
         history.append({"epoch": epoch, "split": "train",
                         **{k: tr_vals.get(k, math.nan) for k in _TERMS}})
         if va is not None:
-            ev = _evaluate(model, va, weights)
+            ev = _evaluate(model, va, weights, chunk=cfg.batch_size)
             history.append({"epoch": epoch, "split": "val", **{k: ev[k] for k in _TERMS}})
             score = ev["loss"]
         else:
@@ -436,9 +441,12 @@ def train_classifier(train: SequenceSet, val: SequenceSet | None, params: NetPar
         return _fit(model, train, val, params.lr, cfg, dev, weights, True, "classifier")
 
 
-def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None) -> dict[str, float]:
+def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None,
+                  batch_size: int = EVAL_CHUNK) -> dict[str, float]:
     """Deterministic metrics of an RWAE on a set (eval mode, z = mu).
 
+    The set is processed in chunks of ``batch_size`` sequences in order (the
+    MMD is estimated per chunk and step, as in training).
     Returns ``loss`` (eq. 3.2 per valid frame, with ``class_weights``),
     ``recon_mse`` (per DOF and frame), ``mmd`` (encoder means vs seeded prior
     samples), ``cel`` (with ``class_weights``; NaN without a head) and
@@ -452,13 +460,13 @@ def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None) -> dict[st
     if model.n_classes:
         _check_targets(data, model.n_classes, "data")
     weights = _check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
-    ev = _evaluate(model, _DeviceSet(data, dev, model.n_classes > 0), weights)
+    ev = _evaluate(model, _DeviceSet(data, dev, model.n_classes > 0), weights, chunk=batch_size)
     return {"loss": ev["loss"], "recon_mse": ev["recon"], "mmd": ev["mmd"], "cel": ev["cel"],
             "accuracy": ev["accuracy"]}
 
 
-def evaluate_classifier(model: Classifier, data: SequenceSet,
-                        class_weights=None) -> dict[str, float]:
+def evaluate_classifier(model: Classifier, data: SequenceSet, class_weights=None,
+                        batch_size: int = 256) -> dict[str, float]:
     """Classifier metrics: ``loss`` (= ``cel``, weighted) and per-frame ``accuracy``."""
     if not isinstance(model, Classifier):
         raise ValueError(f"evaluate_classifier expects a Classifier; got {type(model).__name__}")
@@ -467,5 +475,5 @@ def evaluate_classifier(model: Classifier, data: SequenceSet,
     _check_targets(data, model.n_classes, "data")
     dev = next(model.parameters()).device
     weights = _check_weights(class_weights, model.n_classes, dev)
-    ev = _evaluate(model, _DeviceSet(data, dev, True), weights)
+    ev = _evaluate(model, _DeviceSet(data, dev, True), weights, chunk=batch_size)
     return {"loss": ev["loss"], "cel": ev["cel"], "accuracy": ev["accuracy"]}
