@@ -140,7 +140,7 @@ def test_whole_model_fused_and_reference_give_same_loss_and_grads():
     y = torch.randint(0, K, (10, 4))
     res = []
     for fused in (True, False):
-        net.use_fused = fused
+        net.use_fused = net.fused_mmd = fused
         torch.manual_seed(3)
         terms, _ = net.compute_loss_tm(x, mask, y)
         grads = torch.autograd.grad(terms["loss"], list(net.parameters()))

@@ -84,12 +84,14 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
                           torch.stack(cel) if cel else None)
 
 
-VARIANTS = ("naive", "vectorised", "fused_grad", "fast_dropout", "default", "compiled")
+VARIANTS = ("naive", "vectorised", "fused_bptt", "fused_mmd", "fast_dropout", "default",
+            "compiled")
 VARIANT_HELP = {
     "naive": "everything inside the per-step loop, plain autograd, bernoulli dropout, Adam",
     "vectorised": "x-part precomputed, prior/head/decoder/losses/MMD after the loop "
                   "(autograd recurrence and MMD)",
-    "fused_grad": "+ hand-written BPTT for the recurrence and analytic MMD-kernel gradient",
+    "fused_bptt": "+ hand-written forward/backward of the encoder recurrence",
+    "fused_mmd": "+ analytic-gradient MMD kernel (one pass per scale, bmm backward)",
     "fast_dropout": "+ integer-slicing dropout masks instead of bernoulli_",
     "default": "+ fused Adam (what train_rwae runs)",
     "compiled": "+ torch.compile'd MMD kernel (TrainConfig(compile=True))",
@@ -104,7 +106,8 @@ def _build(kind: str, dofs: int, latent: int, hidden: int, variant: str):
         model = Classifier(dofs, N_CLASSES, hidden, 0.1)
     else:
         model = RWAE(dofs, latent, hidden, N_CLASSES if kind == "mtl_rwae" else 0, 0.1, 1.0)
-        model.use_fused = VARIANTS.index(variant) >= VARIANTS.index("fused_grad")
+        model.use_fused = VARIANTS.index(variant) >= VARIANTS.index("fused_bptt")
+        model.fused_mmd = VARIANTS.index(variant) >= VARIANTS.index("fused_mmd")
         model.compile_kernels = variant == "compiled"
     fused_adam = VARIANTS.index(variant) >= VARIANTS.index("default")
     opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=fused_adam or None)

@@ -215,7 +215,8 @@ class RWAE(nn.Module):
         self.prior = _mlp(latent_dim, hidden, 2 * latent_dim, dropout)
         self.head = _mlp(latent_dim, hidden, n_classes, dropout) if n_classes else None
         self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
-        self.use_fused = True  # hand-written BPTT + analytic MMD gradient (False: plain autograd)
+        self.use_fused = True  # hand-written BPTT of the recurrence (False: plain autograd)
+        self.fused_mmd = True  # analytic MMD-kernel gradient (False: plain autograd)
         self.compile_kernels = False  # torch.compile the MMD kernel (see compute_mmd_per_step)
 
     # ------------------------------------------------------------------ core
@@ -296,8 +297,8 @@ class RWAE(nn.Module):
         out = self.forward_tm(x_tm, sample, prior_eps_generator)
         recon = compute_recon_per_frame(x_tm, out["x_hat"])
         mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
-                                   scale_by_dim=self.mmd_scale_by_dim, fused=self.use_fused,
-                                   compiled=self.compile_kernels and self.use_fused)
+                                   scale_by_dim=self.mmd_scale_by_dim, fused=self.fused_mmd,
+                                   compiled=self.compile_kernels and self.fused_mmd)
         cel = None
         if self.head is not None:
             if targets_tm is None:
