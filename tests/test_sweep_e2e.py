@@ -110,23 +110,26 @@ def test_rerun_skips_finished_cells(smoke):
 
 def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path):
     ref_tmp, _ = smoke
-    grid = ["hydra.sweeper.params.segmentation=seg", "hydra.sweeper.params.model=mtl_rwae,cl"]
+    grid = ["segmentation=seg", "model=mtl_rwae,cl"]  # command-line sweeps override the file's
     cmd = _sweep_cmd(tmp_path, *grid)
     proc = subprocess.Popen(cmd, cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     journal = tmp_path / "sweeps" / "optuna" / "journal.log"
     deadline = time.time() + 300
-    # kill -9 once the first trial has been recorded, i.e. in the middle of the search
+    # kill -9 as soon as the second trial of the first study is claimed, i.e. in the middle of it
     while time.time() < deadline and proc.poll() is None:
-        if journal.exists() and journal.read_text(errors="ignore").count('"state": 1') >= 1:
+        if journal.exists() and '"trial_index":1}' in journal.read_text(errors="ignore"):
             break
-        time.sleep(0.05)
+        time.sleep(0.01)
     killed = proc.poll() is None
     if killed:
         os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
+    assert killed, "the sweep finished before it could be interrupted"
+    assert not list((tmp_path / "results").glob("*/*/status.json")), "killed before any cell finished"
     resumed = subprocess.run(cmd, cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "left running by a dead worker" in resumed.stdout + resumed.stderr, "the killed trial was not rerun"
     cells = _cells(tmp_path / "results")
     ref = _cells(ref_tmp / "results")
     assert set(cells) == {"mtl_rwae-seg", "cl-seg"}
