@@ -292,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
         _write_csv(out / "train_ablation.csv", abl, ["model", "variant", "ms_per_step"])
         result["ablation"] = abl
     if args.json:
-        print(json.dumps(result))
+        sys.stdout.write(json.dumps(result) + "\n")
     return 0
 
 
