@@ -108,13 +108,13 @@ def run_cell(cfg) -> float | None:
     limit_threads(spec.extra["torch_threads"])
     job_dir = _job_dir(spec)
     with _cell_slot(Path(spec.sweeps) / "slots", spec.extra["max_parallel_cells"]):
-        t0 = time.perf_counter()
+        t0, started = time.perf_counter(), time.time()
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{spec.cell}-", dir=_ensure(out_dir.parent)))
         try:
             summary = compute_cell(spec, tmp, job_dir)
             seconds = time.perf_counter() - t0
             write_status(tmp, status="done", reason="", cell=spec.cell, sweep=spec.sweep_name,
-                         seconds=seconds, axes=_axes(spec))
+                         seconds=seconds, axes=_axes(spec), started=started, finished=time.time())
             log.info("cell %s done in %.1f s (%s)", spec.cell, seconds, summary)
         except Exception as exc:  # recorded, not fatal: the sweep goes on
             seconds = time.perf_counter() - t0
@@ -125,7 +125,7 @@ def run_cell(cfg) -> float | None:
                     p.unlink()
             write_json(tmp / "record.json", _base_record(spec, None))
             write_status(tmp, status="failed", reason=reason, cell=spec.cell, sweep=spec.sweep_name,
-                         seconds=seconds, axes=_axes(spec))
+                         seconds=seconds, axes=_axes(spec), started=started, finished=time.time())
         _publish(tmp, out_dir)
     return seconds
 

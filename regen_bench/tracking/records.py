@@ -3,7 +3,8 @@
 A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 
 ``status.json``
-    ``{"format_version", "status": "done"|"failed", "reason", "cell", "sweep", "seconds", "axes"}``
+    ``{"format_version", "status": "done"|"failed", "reason", "cell", "sweep", "seconds", "axes",
+    "started", "finished"}`` (epoch seconds of the compute, inside the machine-wide cell slot)
 ``record.json``
     resolved config, axes (data/segmentation/model), seeds, best parameters,
     search space, dataset description + fingerprint, class names, stages
@@ -137,13 +138,15 @@ def write_csv(path: str | os.PathLike, frame: pd.DataFrame) -> Path:
 
 
 def write_status(cell_dir: str | os.PathLike, *, status: str, reason: str, cell: str,
-                 sweep: str, seconds: float, axes: Mapping[str, str] | None = None) -> Path:
+                 sweep: str, seconds: float, axes: Mapping[str, str] | None = None,
+                 started: float | None = None, finished: float | None = None) -> Path:
     """Write ``status.json`` last: it marks the cell directory complete."""
     if status not in ("done", "failed"):
         raise ValueError(f"status must be 'done' or 'failed', got {status!r}")
     return write_json(Path(cell_dir) / "status.json", {
         "format_version": FORMAT_VERSION, "status": status, "reason": reason,
-        "cell": cell, "sweep": sweep, "seconds": float(seconds), "axes": dict(axes or {})})
+        "cell": cell, "sweep": sweep, "seconds": float(seconds), "axes": dict(axes or {}),
+        "started": started, "finished": finished})
 
 
 def write_examples(path: str | os.PathLike, examples: list[Mapping[str, Any]], *, fps: float,
