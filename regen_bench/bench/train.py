@@ -63,7 +63,7 @@ def _naive_loss(model: RWAE, x, mask, y, weights=None):
     z_prev = x.new_zeros(x.shape[1], d_z)
     rec, cel, mmd = [], [], []
     for t in range(x.shape[0]):
-        h = F.dropout(torch.relu(F.linear(torch.cat([z_prev, x[t]], -1), w_enc,
+        h = F.dropout(torch.tanh(F.linear(torch.cat([z_prev, x[t]], -1), w_enc,
                                           model.enc_x.bias)), model.p_drop, model.training)
         # (the MLP components' own dropout layers run with bernoulli masks here too)
         mu, s = model.enc_out(h).split(d_z, -1)

@@ -7,14 +7,18 @@ The latent ``z_t`` is the recurrent state (no separate hidden state):
     CL(z_t)             -> softmax over K classes            (MTL only)
     Dec([z_t, z_{t-1}, CL(z_t)])  -> x_hat_t                 (CL part: MTL only)
 
-with ``z_{-1} = 0``. The MMD of eq. 2.1 compares, at each step, the batch's
-encodings z_t with its prior samples zp_t; gradients flow into both (the
-moving prior is learned jointly). Every component is a two-layer MLP
-``Linear -> ReLU -> Dropout -> Linear`` of width ``hidden`` (Appendix B:
-shallow), one dropout probability for the whole model, ``sigma =
-softplus(.) + 1e-4``. Everything is causal: step t uses frames <= t only, so
-:meth:`RWAE.step` (online) and :meth:`RWAE.encode` (whole sequence) give
-the same numbers.
+with ``z_{-1} = 0``. Enc is ``Linear -> tanh -> Dropout -> Linear`` (to mu
+and the pre-softplus sigma): z_{t-1} feeds back through it, and as in any
+RNN cell a saturating hidden layer keeps the recurrence bounded (|mu_t| <=
+||W2|| + |b2| whatever z_{t-1} is); with ReLU there, z grew to 1e12 and runs
+diverged within 25 epochs at the thesis' learning rates (alpha ~ 0.05).
+Prior, CL and Dec are ``Linear -> ReLU -> Dropout -> Linear``. Every MLP has
+width ``hidden`` (Appendix B: shallow); one dropout probability for the
+whole model; ``sigma = softplus(.) + 1e-4``. The MMD of eq. 2.1 compares, at
+each step, the batch's encodings z_t with its prior samples zp_t; gradients
+flow into both (the moving prior is learned jointly). Everything is causal:
+step t uses frames <= t only, so :meth:`RWAE.step` (online) and
+:meth:`RWAE.encode` (whole sequence) give the same numbers.
 
 Speed: the sampled ``z_{t-1}`` feeding the encoder forces a loop over time.
 Only that loop is sequential; it is a hand-written forward/backward
@@ -86,7 +90,7 @@ def _mlp(n_in: int, hidden: int, n_out: int, dropout: float) -> nn.Sequential:
 
 
 class _EncoderRecurrence(torch.autograd.Function):
-    """z_t = mu_t + softplus(s_t) * eps_t, [mu_t, s_t] = W2 (m_t * relu(pre_t + Wz z_{t-1})) + b2.
+    """z_t = mu_t + softplus(s_t) * eps_t, [mu_t, s_t] = W2 (m_t * tanh(pre_t + Wz z_{t-1})) + b2.
 
     Inputs (time-major): pre ``(T, N, H)`` (= W_x x_t + b1, for all t),
     wz ``(H, D_z)``, w2 ``(2 D_z, H)``, b2 ``(2 D_z,)``, eps ``(T, N, D_z)``,
@@ -106,17 +110,18 @@ class _EncoderRecurrence(torch.autograd.Function):
         wz_t = wz.t()
         w_mu_t, w_s_t = w2[:d_z].t(), w2[d_z:].t()
         b_mu, b_s = b2[:d_z], b2[d_z:]
-        hm = pre.new_empty(n_steps, n_seq, hidden)   # post-ReLU, post-dropout hidden
+        th = pre.new_empty(n_steps, n_seq, hidden)   # tanh hidden
+        hm = pre.new_empty(n_steps, n_seq, hidden) if has_drop else th  # after dropout
         mu = pre.new_empty(n_steps, n_seq, d_z)
         s = pre.new_empty(n_steps, n_seq, d_z)       # separate buffers: contiguous softplus
         z = pre.new_empty(n_steps, n_seq, d_z)
         z_prev = pre.new_zeros(n_seq, d_z)
         for t in range(n_steps):
-            h_t = hm[t]
+            h_t = th[t]
             torch.addmm(pre[t], z_prev, wz_t, out=h_t)
+            h_t.tanh_()
             if has_drop:
-                h_t.mul_(dmask[t])           # relu(h) * m == relu(h * m) for m >= 0
-            h_t.relu_()
+                h_t = torch.mul(h_t, dmask[t], out=hm[t])
             torch.addmm(b_mu, h_t, w_mu_t, out=mu[t])
             torch.addmm(b_s, h_t, w_s_t, out=s[t])
             sigma = F.softplus(s[t]).add_(SIGMA_FLOOR)
@@ -126,7 +131,7 @@ class _EncoderRecurrence(torch.autograd.Function):
         # backward step builds d o_t with a single broadcast multiply.
         dz_do = torch.ones(n_steps, n_seq, 2, d_z, dtype=pre.dtype, device=pre.device)
         torch.mul(eps, torch.sigmoid(s), out=dz_do[:, :, 1])
-        gate = (hm > 0).to(pre.dtype)
+        gate = 1.0 - th * th   # d tanh
         if has_drop:
             gate.mul_(dmask)
         ctx.save_for_backward(wz, w2, z, hm, gate, dz_do)
@@ -172,10 +177,9 @@ def run_encoder_reference(pre: torch.Tensor, wz: torch.Tensor, w2: torch.Tensor,
     z_prev = pre.new_zeros(pre.shape[1], d_z)
     out = []
     for t in range(pre.shape[0]):
-        h = pre[t] + z_prev @ wz.t()
+        h = torch.tanh(pre[t] + z_prev @ wz.t())
         if dmask is not None:
             h = h * dmask[t]
-        h = torch.relu(h)
         o = h @ w2.t() + b2
         z_prev = o[:, :d_z] + (F.softplus(o[:, d_z:]) + SIGMA_FLOOR) * eps[t]
         out.append(z_prev)
@@ -391,7 +395,7 @@ class RWAE(nn.Module):
         with torch.inference_mode():
             # Same ops as the loop body of _EncoderRecurrence (eval: no dropout, eps = 0).
             h = torch.addmm(self.enc_x(x.unsqueeze(0)), state.unsqueeze(0), self.enc_z.weight.t())
-            h = torch.relu(h)
+            h = torch.tanh(h)
             o = torch.addmm(self.enc_out.bias, h, self.enc_out.weight.t())
             z = o[0, :self.latent_dim].clone()
             probs = None
