@@ -333,7 +333,9 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
         history.append({"epoch": epoch, "split": "train",
                         **{k: tr_vals.get(k, math.nan) for k in _TERMS}})
         if va is not None:
-            ev = _evaluate(model, va, weights, chunk=cfg.batch_size)
+            # RWAE: MMD on batch-sized chunks, as in training; classifier: big chunks
+            ev = _evaluate(model, va, weights,
+                           chunk=cfg.batch_size if isinstance(model, RWAE) else 256)
             history.append({"epoch": epoch, "split": "val", **{k: ev[k] for k in _TERMS}})
             score = ev["loss"]
         else:
