@@ -129,9 +129,13 @@ class Results:
 
 
 def find_cell_dirs(root: str | Path) -> list[Path]:
-    """Every folder under ``root`` (itself included) holding ``status.json``, sorted."""
+    """Every folder under ``root`` (itself included) holding ``status.json``, sorted.
+
+    Hidden folders (``.tmp-*`` of a cell still being written, ``.old-*``) are skipped.
+    """
     root = Path(root)
-    return sorted({p.parent for p in root.rglob("status.json")})
+    return sorted({p.parent for p in root.rglob("status.json")
+                   if not any(part.startswith(".") for part in p.parent.relative_to(root).parts)})
 
 
 def _read_csv(path: Path, required: list[str] | None = None) -> pd.DataFrame:
