@@ -20,7 +20,12 @@ paths:
   results: results
   sweeps: sweeps
 
+progress: true          # tqdm bars per training (epochs, losses) on stderr
+
 hydra:
+  callbacks:
+    summary:
+      _target_: regen_bench.tracking.summary.SweepSummary
   run:
     dir: ${paths.sweeps}/${sweep_name}/runs/${model.name}-${segmentation.name}
   sweep:
@@ -30,4 +35,4 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device]
+        exclude_keys: [sweep, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]

@@ -65,6 +65,7 @@ def spec_from_config(cfg) -> CellSpec:
         sweep_name=str(c["sweep_name"]), segmentation_name=seg["name"],
         extra={"config": c, "torch_threads": int(c.get("torch_threads", 1)),
                "max_parallel_cells": int(c.get("max_parallel_cells", 2)),
+               "progress": bool(c.get("progress", False)),
                "profile_name": prof["name"]})
 
 
@@ -194,9 +195,15 @@ def _subsample(ds, n: int, seed: int):
 
 
 def _storage(spec: CellSpec):
+    from filelock import FileLock
+
     from regen_bench.tuning import open_storage
 
-    return open_storage(spec.storage, Path(spec.sweeps) / "optuna" / "journal.log")
+    root = Path(spec.sweeps) / "optuna"
+    root.mkdir(parents=True, exist_ok=True)
+    # an RDB schema created by two jobs at once races: create it under a machine-wide lock
+    with FileLock(root / "storage.lock"):
+        return open_storage(spec.storage, root / "journal.log")
 
 
 def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:

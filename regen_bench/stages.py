@@ -140,7 +140,8 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
         np_ = NetParams(latent_dim=int(params.get("latent_dim", 16)), lam=float(params.get("lam", 1.0)),
                         lr=float(params["lr"]), dropout=float(params["dropout"]), hidden=spec.hidden)
         tc = TrainConfig(epochs=spec.epochs, batch_size=spec.batch_size, patience=spec.patience,
-                         seed=seed, device=spec.device, progress=False, desc=desc)
+                         seed=seed, device=spec.device, progress=bool(spec.extra.get("progress", False)),
+                         desc=desc)
         if role == "rwae":
             return train_rwae(train, val, np_, tc, n_classes=0)
         if role == "mtl":
@@ -150,7 +151,11 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     def compute(directory: Path):
         t0 = time.perf_counter()
 
+        started = time.perf_counter()
+        done_trials = []
+
         def objective(params, trial_index):
+            t_trial = time.perf_counter()
             scores = []
             for f, (tr, va) in enumerate(prep.folds):
                 res = fit(params, tr, va, derive_seed(spec.seed, role, "trial", trial_index, "fold", f),
@@ -159,6 +164,12 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
                     return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
                 scores.append(float(res.best_val_loss))
                 log.info("%s trial %d fold %d: val loss %.5f", role, trial_index, f, res.best_val_loss)
+            done_trials.append(time.perf_counter() - t_trial)
+            left = spec.n_trials - trial_index - 1
+            eta = left * float(np.mean(done_trials)) + spec.refit_seeds * float(np.mean(done_trials)) / spec.n_folds
+            log.info("%s trial %d/%d: mean val loss %.5f (%.0f s); search ETA %.0f s (%.0f s so far)", role,
+                     trial_index + 1, spec.n_trials, np.mean(scores), done_trials[-1], eta,
+                     time.perf_counter() - started)
             return {"value": float(np.mean(scores)), "folds": scores}
 
         study = run_study(storage, key, space, spec.n_trials, spec.seed, objective)

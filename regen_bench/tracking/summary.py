@@ -1,0 +1,51 @@
+"""End-of-sweep summary: one line per cell (status, time, stages reused, compute saved).
+
+Wired as a Hydra callback (``hydra.callbacks.summary`` in ``conf/config.yaml``),
+so it runs once after a multirun, whatever the launcher.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+from hydra.experimental.callback import Callback
+
+__all__ = ["SweepSummary", "summarise_sweep"]
+
+log = logging.getLogger("regen_bench")
+
+
+def summarise_sweep(sweep_dir: str | Path) -> str:
+    """A plain-text table of the cells under ``results/<sweep>/``."""
+    from tabulate import tabulate
+
+    rows, saved, computed = [], 0.0, 0.0
+    for status_path in sorted(Path(sweep_dir).glob("*/status.json")):
+        st = json.loads(status_path.read_text())
+        rec_path = status_path.parent / "record.json"
+        stages = json.loads(rec_path.read_text()).get("stages", []) if rec_path.is_file() else []
+        reused = [s for s in stages if s.get("reused")]
+        cell_saved = sum(float(s.get("seconds", 0.0)) for s in reused)
+        cell_computed = sum(float(s.get("seconds", 0.0)) for s in stages if not s.get("reused"))
+        saved += cell_saved
+        computed += cell_computed
+        rows.append([st.get("cell"), st.get("status"), f"{float(st.get('seconds', 0.0)):.1f}",
+                     f"{len(reused)}/{max(len(stages) - 1, 0)}", f"{cell_saved:.1f}",
+                     (st.get("reason") or "")[:60]])
+    table = tabulate(rows, headers=["cell", "status", "seconds", "stages reused", "compute saved [s]", "reason"])
+    total = computed + saved
+    share = 100.0 * saved / total if total > 0 else 0.0
+    return f"{table}\nstage compute: {computed:.1f} s computed, {saved:.1f} s reused ({share:.0f} % saved)"
+
+
+class SweepSummary(Callback):
+    """Log :func:`summarise_sweep` of this sweep's results at the end of a multirun."""
+
+    def on_multirun_end(self, config, **kwargs) -> None:
+        try:
+            sweep_dir = Path(config.paths.results) / str(config.sweep_name)
+            log.info("sweep %s summary:\n%s", config.sweep_name, summarise_sweep(sweep_dir))
+        except Exception as exc:  # a summary must never fail a finished sweep
+            log.warning("could not summarise the sweep: %s", exc)
