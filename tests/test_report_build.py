@@ -49,8 +49,12 @@ def test_index_links_every_file(report):
     files = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} - {"index.md", "index.html"}
     assert files <= links, files - links
     html = (out / "index.html").read_text()
-    assert html.count("data:image/png;base64,") == len(FIGURES)
-    assert html.count("data:image/gif;base64,") == len(CONFIGS)
+    # every image is shown: embedded (base64) up to the size budget, linked after it
+    pngs = html.count("data:image/png;base64,") + len(re.findall(r'<img [^>]*src="[^"]+\.png"', html))
+    gifs = html.count("data:image/gif;base64,") + len(re.findall(r'<img [^>]*src="[^"]+\.gif"', html))
+    assert pngs == len(FIGURES) and gifs == len(CONFIGS)
+    assert html.count("data:image/png;base64,") >= 1
+    assert len(html.encode()) < 2_000_000
     assert html.count("<table>") == len(TABLES)
 
 

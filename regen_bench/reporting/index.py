@@ -41,9 +41,17 @@ def _links(paths: list[str]) -> str:
     return " · ".join(f"[{Path(p).suffix.lstrip('.')}]({p})" for p in paths)
 
 
-def write_index(out: str | Path, artifacts: list[Artifact], *, title: str, summary: list[str]) -> list[Path]:
-    """Write ``index.md`` (links) and ``index.html`` (tables inline, images base64); return both."""
+#: Images are embedded in index.html (base64) until this many bytes; later ones are linked,
+#: so a report of many configurations stays small enough to keep in the repository.
+EMBED_BUDGET_BYTES = 1_200_000
+
+
+def write_index(out: str | Path, artifacts: list[Artifact], *, title: str, summary: list[str],
+                embed_budget: int = EMBED_BUDGET_BYTES) -> list[Path]:
+    """Write ``index.md`` (links) and ``index.html`` (tables inline; images base64 while the
+    embedded total stays under ``embed_budget`` bytes, linked after that); return both."""
     out = Path(out)
+    embedded = 0
     md = [f"# {title}", ""] + [f"- {line}" for line in summary] + [""]
     body = [f"<h1>{html.escape(title)}</h1>", "<ul>" + "".join(
         f"<li>{html.escape(s)}</li>" for s in summary) + "</ul>"]
@@ -67,9 +75,14 @@ def write_index(out: str | Path, artifacts: list[Artifact], *, title: str, summa
             image = next((p for p in art.paths if p.endswith((".png", ".gif"))), None)
             img = ""
             if image is not None and (out / image).exists():
-                mime = "image/gif" if image.endswith(".gif") else "image/png"
-                data = base64.b64encode((out / image).read_bytes()).decode("ascii")
-                img = f'<img alt="{html.escape(art.title)}" src="data:{mime};base64,{data}">'
+                raw = (out / image).read_bytes()
+                if embedded + len(raw) <= embed_budget:
+                    embedded += len(raw)
+                    mime = "image/gif" if image.endswith(".gif") else "image/png"
+                    data = base64.b64encode(raw).decode("ascii")
+                    img = f'<img alt="{html.escape(art.title)}" src="data:{mime};base64,{data}">'
+                else:
+                    img = f'<img alt="{html.escape(art.title)}" src="{html.escape(image)}">'
             body.append(f"<figure>{img}<figcaption><b>{html.escape(art.title)}.</b> "
                         f'{html.escape(art.caption)} <span class="links">({links})</span>'
                         "</figcaption></figure>")
