@@ -82,3 +82,9 @@ def test_bad_values_name_the_setting():
     cfg = _strip_hydra(_compose(["model.kind=transformer"]))
     with pytest.raises(ValueError, match="model.kind"):
         spec_from_config(cfg)
+
+
+@pytest.mark.parametrize("launcher", sorted(p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml")))
+def test_every_launcher_composes(launcher):
+    cfg = _compose(["+sweep=ablation", f"hydra/launcher={launcher}"])
+    assert "_target_" in cfg.hydra.launcher
