@@ -96,19 +96,26 @@ def run_cell(cfg) -> float | None:
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] %(message)s")
     spec = spec_from_config(cfg)
     out_dir = Path(spec.results) / spec.sweep_name / spec.cell
-    status_path = out_dir / "status.json"
-    if status_path.is_file():
-        import json
-
-        status = json.loads(status_path.read_text())
-        if status.get("status") == "done" and status.get("format_version") == FORMAT_VERSION:
-            log.info("cell %s already done (%s); skipping", spec.cell, status_path)
-            return float(status.get("seconds", 0.0))
+    done = _finished_seconds(out_dir)
+    if done is not None:
+        log.info("cell %s already done (%s); skipping", spec.cell, out_dir / "status.json")
+        return done
     from regen_bench.nets import limit_threads
 
     limit_threads(spec.extra["torch_threads"])
     job_dir = _job_dir(spec)
-    with _cell_slot(Path(spec.sweeps) / "slots", spec.extra["max_parallel_cells"]):
+    from filelock import FileLock
+
+    cell_lock = FileLock(_ensure(Path(spec.sweeps) / "locks") / f"{spec.sweep_name}--{spec.cell}.lock")
+    with cell_lock, _cell_slot(Path(spec.sweeps) / "slots", spec.extra["max_parallel_cells"]):
+        done = _finished_seconds(out_dir)  # another process may have finished it while we waited
+        if done is not None:
+            log.info("cell %s was finished by another process; skipping", spec.cell)
+            return done
+        # a run killed mid-cell left its temporary record folder: nobody else owns it now
+        for stale in out_dir.parent.glob(f".tmp-{spec.cell}-*"):
+            log.info("removing %s left by an interrupted run", stale)
+            shutil.rmtree(stale, ignore_errors=True)
         t0, started = time.perf_counter(), time.time()
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{spec.cell}-", dir=_ensure(out_dir.parent)))
         try:
@@ -129,6 +136,19 @@ def run_cell(cfg) -> float | None:
                          seconds=seconds, axes=_axes(spec), started=started, finished=time.time())
         _publish(tmp, out_dir)
     return seconds
+
+
+def _finished_seconds(out_dir: Path) -> float | None:
+    """Seconds of a finished (done, current format) record in ``out_dir``, else None."""
+    import json
+
+    path = out_dir / "status.json"
+    if not path.is_file():
+        return None
+    status = json.loads(path.read_text())
+    if status.get("status") == "done" and status.get("format_version") == FORMAT_VERSION:
+        return float(status.get("seconds", 0.0))
+    return None
 
 
 def _axes(spec: CellSpec) -> dict:

@@ -133,6 +133,7 @@ def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path):
     cells = _cells(tmp_path / "results")
     ref = _cells(ref_tmp / "results")
     assert set(cells) == {"mtl_rwae-seg", "cl-seg"}
+    assert not list((tmp_path / "results").glob("*/.tmp-*")), "the killed run's temporary record was left"
     for name, d in cells.items():
         a, b = _metrics(d), _metrics(ref[name])
         a, b = (f[~f.metric.isin(TIMING)].reset_index(drop=True) for f in (a, b))
