@@ -229,7 +229,7 @@ def _storage(spec: CellSpec):
 def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
     """All stages of one cell; writes the record files into ``out``."""
     from regen_bench.cache import StageCache
-    from regen_bench.evaluation import evaluate_networks, evaluate_pipeline
+    from regen_bench.evaluation import evaluate_networks
     from regen_bench.nets import SequenceSet, evaluate_rwae
     from regen_bench.pipeline import GateConfig, MtlPerception, RawPerception, ReGenPipeline, SeparatePerception
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
@@ -299,8 +299,7 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
                 confusion_rows.append({"cell": spec.cell, "seed": s, "true": name, "pred": pname,
                                        "value": cm[k, j]})
         # Table 4.4: pipeline metrics, optimal and NN classification
-        pip_m, generated = _evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s,
-                                                     evaluate_pipeline)
+        pip_m, generated = _evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
         for mode, mets in pip_m.items():
             for metric, value in mets.items():
                 metric_rows.append(_row(spec, s, "4.4", mode, metric, value))
@@ -314,17 +313,19 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
             "cache": cs}
 
 
-def _evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, seed, evaluate_pipeline):
+def _evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, seed):
     """NN metrics are computed per cell; optimal-classification metrics are a stage keyed by the library."""
     from regen_bench.cache import load_json, stage_key
+    from regen_bench.evaluation import evaluate_pipeline
 
     args = dict(observed=[prep.observed[i] for i in test], controlled=[prep.controlled[i] for i in test],
                 controlled_m=[prep.raw_controlled[i] for i in test],
                 observed_m=[prep.raw_observed[i] for i in test],
                 targets=[prep.targets[i] for i in test], fps=prep.fps)
-    results, generated = evaluate_pipeline(pipe, **args)
     okey = stage_key("optimal", STAGE_VERSIONS["optimal"], {"gate": spec.gate, "level": spec.level},
                      inputs={"library": lkey}, fingerprint=lkey, seed=spec.seed)
+    cached = cache.lookup("optimal", okey)
+    results, generated = evaluate_pipeline(pipe, **args, modes=("nn",) if cached else ("optimal", "nn"))
 
     def compute(directory: Path):
         from regen_bench.cache import save_json

@@ -112,13 +112,14 @@ def evaluate_networks(probs: Sequence[np.ndarray], targets: Sequence[np.ndarray]
 
 def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], controlled: Sequence[np.ndarray],
                       controlled_m: Sequence[np.ndarray], observed_m: Sequence[np.ndarray],
-                      targets: Sequence[np.ndarray], fps: float, stream: bool = True):
+                      targets: Sequence[np.ndarray], fps: float, stream: bool = True,
+                      modes: Sequence[str] = ("optimal", "nn")):
     """Table 4.4 metrics under optimal and NN classification.
 
     observed/controlled: per test recording, normalised ``(T_i, D)``;
     controlled_m/observed_m: the same in metres; targets: ``(T_i,)`` classes.
     The robot starts holding its first recorded pose. Returns
-    ``({"optimal": metrics, "nn": metrics}, {"nn": [commands per recording (T_i, D_c) metres]})``.
+    ``({mode: metrics}, {mode: [commands per recording (T_i, D_c) metres]})`` for ``modes``.
     """
     K = len(pipeline.library.class_names)
     results, generated = {}, {}
@@ -128,7 +129,7 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
             _, _, _, secs = stream_interaction(pipeline, x_m, c_m[0])
             step_secs.append(secs)
     step_p = percentiles(np.concatenate(step_secs) if step_secs else np.zeros(0))
-    for mode in ("optimal", "nn"):
+    for mode in modes:
         sq, sq_m, covered, n_steps, bip = [], [], 0, 0, []
         gen = []
         for x, c, c_m, y in zip(observed, controlled, controlled_m, targets):
