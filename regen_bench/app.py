@@ -33,7 +33,7 @@ __all__ = ["spec_from_config", "run_cell", "compute_cell"]
 
 log = logging.getLogger("regen_bench")
 
-DATA_META_KEYS = {"name", "loader", "target_fps"}
+DATA_META_KEYS = {"name", "loader", "target_fps", "observed_dofs", "controlled_dofs"}
 
 
 def spec_from_config(cfg) -> CellSpec:
@@ -191,11 +191,16 @@ def load_prepared(spec: CellSpec):
                   segment_source=spec.segment_source)
     if spec.zcv_threshold is not None:
         kwargs["zcv_threshold"] = float(spec.zcv_threshold)
+    for key in ("observed_dofs", "controlled_dofs"):  # DOF names or indices to keep (null: all)
+        if spec.data.get(key) is not None:
+            kwargs[key] = list(spec.data[key])
     prep = prepare_dataset(ds, **kwargs)
     from regen_bench.cache import stage_key
 
     data_key = stage_key("data", "1", {"target_fps": kwargs["target_fps"], "test_fraction": spec.test_fraction,
-                                       "n_folds": spec.n_folds, "max_recordings": spec.max_recordings},
+                                       "n_folds": spec.n_folds, "max_recordings": spec.max_recordings,
+                                       "observed_dofs": kwargs.get("observed_dofs"),
+                                       "controlled_dofs": kwargs.get("controlled_dofs")},
                          fingerprint=ds.fingerprint(), seed=spec.seed)
     return ds, prep, data_key
 
