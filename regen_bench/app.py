@@ -197,10 +197,10 @@ def load_prepared(spec: CellSpec):
     prep = prepare_dataset(ds, **kwargs)
     from regen_bench.cache import stage_key
 
-    data_key = stage_key("data", "1", {"target_fps": kwargs["target_fps"], "test_fraction": spec.test_fraction,
-                                       "n_folds": spec.n_folds, "max_recordings": spec.max_recordings,
-                                       "observed_dofs": kwargs.get("observed_dofs"),
-                                       "controlled_dofs": kwargs.get("controlled_dofs")},
+    key_cfg = {"target_fps": kwargs["target_fps"], "test_fraction": spec.test_fraction,
+               "n_folds": spec.n_folds, "max_recordings": spec.max_recordings}
+    key_cfg.update({k: kwargs[k] for k in ("observed_dofs", "controlled_dofs") if k in kwargs})
+    data_key = stage_key("data", "1", key_cfg,
                          fingerprint=ds.fingerprint(), seed=spec.seed)
     return ds, prep, data_key
 
