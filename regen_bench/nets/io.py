@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import torch
@@ -31,17 +30,6 @@ def sidecar_path(path: str | os.PathLike) -> Path:
     return p.with_name(p.name + ".json")
 
 
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def save_model(model: nn.Module, path: str | os.PathLike) -> Path:
     """Write the state dict to ``path`` and the constructor kwargs to ``<path>.json``.
 
@@ -53,10 +41,11 @@ def save_model(model: nn.Module, path: str | os.PathLike) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}
-    _atomic_write(path, lambda tmp: torch.save(state, tmp))
+    from regen_bench.cache.io import atomic_write
+
+    atomic_write(path, lambda fh: torch.save(state, fh))
     meta = {"format": FORMAT_VERSION, "class": name, "kwargs": dict(model.config)}
-    _atomic_write(sidecar_path(path),
-                  lambda tmp: Path(tmp).write_text(json.dumps(meta, indent=2, sort_keys=True)))
+    atomic_write(sidecar_path(path), lambda fh: fh.write(json.dumps(meta, indent=2, sort_keys=True).encode()))
     return path
 
 
