@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from regen_bench.stages import (STAGE_VERSIONS, CellSpec, bip_config, derive_seed, library_key,
-                                load_search, run_library_stage, run_search_stage, search_key)
+from regen_bench.stages import (STAGE_VERSIONS, CellSpec, derive_seed, load_search, run_library_stage,
+                                run_search_stage, search_key)
 from regen_bench.tracking.records import (FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples,
                                           write_json, write_status)
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -120,7 +120,7 @@ def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) 
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
                      storage) -> tuple[Any, str]:
     """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key)."""
-    from regen_bench.nets import (NetParams, SequenceSet, TrainConfig, load_model, save_model,
+    from regen_bench.nets import (NetParams, SequenceSet, TrainConfig, save_model,
                                   train_classifier, train_rwae)
     from regen_bench.tuning import parse_space, run_study
 
@@ -229,7 +229,7 @@ def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
 def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: str, data_key: str,
                       observed_rep, controlled_rep):
     """Fit the per-class BIP library on the training split; returns (CacheHit, key)."""
-    from regen_bench.pipeline import BipConfig, build_library, collect_demos
+    from regen_bench.pipeline import build_library, collect_demos
     from regen_bench.pipeline.artifacts import save_library
 
     key = library_key(spec, representation, data_key)

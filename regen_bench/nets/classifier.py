@@ -13,7 +13,7 @@ import torch
 import torch.nn as nn
 
 from .losses import combine_losses, compute_weighted_cel_per_frame
-from .rwae import FastDropout
+from .rwae import FastDropout, _eval_mode, to_time_major
 
 __all__ = ["Classifier"]
 
@@ -55,22 +55,9 @@ class Classifier(nn.Module):
 
     def predict_proba(self, x) -> np.ndarray:
         """x ``(n_steps, D)`` or ``(n_seq, n_steps, D)`` -> probabilities ``(..., K)`` float64."""
-        arr = np.asarray(x, dtype=np.float32)
-        single = arr.ndim == 2
-        if single:
-            arr = arr[None]
-        if arr.ndim != 3 or arr.shape[2] != self.n_dofs:
-            raise ValueError(f"x must be (n_steps, {self.n_dofs}) or (n_seq, n_steps, "
-                             f"{self.n_dofs}); got {np.shape(x)}")
-        dev = next(self.parameters()).device
-        was = self.training
-        self.eval()
-        try:
-            with torch.inference_mode():
-                x_tm = torch.from_numpy(arr).to(dev).transpose(0, 1)
-                p = torch.softmax(self.forward_tm(x_tm), -1).transpose(0, 1)
-        finally:
-            self.train(was)
+        x_tm, single = to_time_major(x, self.n_dofs, "x", next(self.parameters()).device)
+        with torch.inference_mode(), _eval_mode(self):
+            p = torch.softmax(self.forward_tm(x_tm), -1).transpose(0, 1)
         p = p.double().cpu().numpy()
         return p[0] if single else p
 

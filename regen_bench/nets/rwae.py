@@ -36,7 +36,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .losses import (IMQ_SCALES, combine_losses, compute_mmd_per_step,
+from .losses import (combine_losses, compute_mmd_per_step,
                      compute_recon_per_frame, compute_weighted_cel_per_frame)
 
 __all__ = ["RWAE", "run_encoder_reference", "make_dropout_mask", "FastDropout", "SIGMA_FLOOR"]
@@ -186,6 +186,19 @@ def run_encoder_reference(pre: torch.Tensor, wz: torch.Tensor, w2: torch.Tensor,
     return torch.stack(out)
 
 
+def to_time_major(a, width: int, name: str, device) -> tuple[torch.Tensor, bool]:
+    """``(n_steps, width)`` or ``(n_seq, n_steps, width)`` numpy -> time-major float32
+    tensor ``(n_steps, n_seq, width)`` on ``device``, and whether the input was a single sequence."""
+    arr = np.asarray(a, dtype=np.float32)
+    single = arr.ndim == 2
+    if single:
+        arr = arr[None]
+    if arr.ndim != 3 or arr.shape[2] != width:
+        raise ValueError(f"{name} must be (n_steps, {width}) or (n_seq, n_steps, {width}); "
+                         f"got {np.shape(a)}")
+    return torch.from_numpy(arr).to(device).transpose(0, 1), single
+
+
 class RWAE(nn.Module):
     """Simplified RWAE, with an optional per-timestep classification head (MTL).
 
@@ -312,15 +325,7 @@ class RWAE(nn.Module):
 
     # ------------------------------------------------------------ numpy API
     def _as_batch(self, x) -> tuple[torch.Tensor, bool]:
-        arr = np.asarray(x, dtype=np.float32)
-        single = arr.ndim == 2
-        if single:
-            arr = arr[None]
-        if arr.ndim != 3 or arr.shape[2] != self.n_dofs:
-            raise ValueError(f"x must be (n_steps, {self.n_dofs}) or (n_seq, n_steps, "
-                             f"{self.n_dofs}); got {np.shape(x)}")
-        dev = next(self.parameters()).device
-        return torch.from_numpy(arr).to(dev).transpose(0, 1), single
+        return to_time_major(x, self.n_dofs, "x", next(self.parameters()).device)
 
     def encode(self, x) -> np.ndarray:
         """Deterministic encoding (mu path, no dropout).
@@ -361,15 +366,7 @@ class RWAE(nn.Module):
         decoder gets the head's own probabilities ``CL(z_t)``. Returns
         ``(..., n_steps, D)`` float64.
         """
-        arr = np.asarray(z, dtype=np.float32)
-        single = arr.ndim == 2
-        if single:
-            arr = arr[None]
-        if arr.ndim != 3 or arr.shape[2] != self.latent_dim:
-            raise ValueError(f"z must be (n_steps, {self.latent_dim}) or (n_seq, n_steps, "
-                             f"{self.latent_dim}); got {np.shape(z)}")
-        dev = next(self.parameters()).device
-        z_tm = torch.from_numpy(arr).to(dev).transpose(0, 1)
+        z_tm, single = to_time_major(z, self.latent_dim, "z", next(self.parameters()).device)
         with torch.inference_mode(), _eval_mode(self):
             x_hat, _ = self._decode_tm(z_tm, self._shift(z_tm))
         x_hat = x_hat.transpose(0, 1).double().cpu().numpy()

@@ -68,13 +68,25 @@ class Perception:
         return np.asarray(x, dtype=np.float64)
 
 
-class MtlPerception(Perception):
-    """MTL RWAE: one network encodes and classifies."""
+class _LatentPerception(Perception):
+    """BIPs on an RWAE's latent space: ``self.encoder`` encodes poses and decodes BIP outputs."""
 
     latent = True
+    encoder = None
+
+    def decode(self, rep_t, rep_prev):
+        return self.encoder.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+
+    def represent_controlled(self, x):
+        z, _, _ = self.encoder.step(x, self.encoder.initial_state())
+        return np.asarray(z, dtype=np.float64)
+
+
+class MtlPerception(_LatentPerception):
+    """MTL RWAE: one network encodes and classifies."""
 
     def __init__(self, net):
-        self.net = net
+        self.net = self.encoder = net
         self.reset()
 
     def reset(self):
@@ -87,21 +99,13 @@ class MtlPerception(Perception):
     def run(self, x):
         return self.net.encode(x).astype(np.float64), self.net.predict_proba(x).astype(np.float64)
 
-    def decode(self, rep_t, rep_prev):
-        return self.net.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
 
-    def represent_controlled(self, x):
-        z, _, _ = self.net.step(x, self.net.initial_state())
-        return np.asarray(z, dtype=np.float64)
-
-
-class SeparatePerception(Perception):
+class SeparatePerception(_LatentPerception):
     """RWAE + CL: a plain RWAE encodes, a separate recurrent classifier classifies."""
-
-    latent = True
 
     def __init__(self, rwae, classifier):
         self.rwae, self.classifier = rwae, classifier
+        self.encoder = rwae
         self.reset()
 
     def reset(self):
@@ -115,13 +119,6 @@ class SeparatePerception(Perception):
 
     def run(self, x):
         return self.rwae.encode(x).astype(np.float64), self.classifier.predict_proba(x).astype(np.float64)
-
-    def decode(self, rep_t, rep_prev):
-        return self.rwae.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
-
-    def represent_controlled(self, x):
-        z, _, _ = self.rwae.step(x, self.rwae.initial_state())
-        return np.asarray(z, dtype=np.float64)
 
 
 class RawPerception(Perception):
@@ -140,13 +137,6 @@ class RawPerception(Perception):
 
     def run(self, x):
         return np.asarray(x, dtype=np.float64), self.classifier.predict_proba(x).astype(np.float64)
-
-
-class OracleProbabilities:
-    """Optimal classification: one-hot probabilities of the true per-step classes."""
-
-    def __init__(self, targets: np.ndarray, n_classes: int):
-        self.onehot = np.eye(n_classes)[np.asarray(targets, dtype=np.int64)]
 
 
 class Conditioner:
