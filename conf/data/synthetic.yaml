@@ -4,5 +4,6 @@ loader: synthetic
 target_fps: 5.0
 seed: 0
 n_recordings: 192
+artifacts: false        # true: camera-tracker artifacts (glitches, bone-length jitter); a named variant
 observed_dofs: null     # DOF names or indices to keep, e.g. [RightHand_x, RightHand_y, RightHand_z]
 controlled_dofs: null

@@ -15,11 +15,11 @@ __all__ = ["LOADERS", "load_dataset", "load_synthetic"]
 
 
 def load_synthetic(seed: int = 0, n_recordings: int = 192, fps: float = 40.0, n_pairs: int = 8,
-                   noise_std: float = 0.0015, incomplete_prob: float = 0.25,
+                   noise_std: float = 0.0015, incomplete_prob: float = 0.25, artifacts: bool = False,
                    interpolate_gaps: int = 0) -> InteractionDataset:
     """The synthetic set (``generate_synthetic``); ``interpolate_gaps`` is accepted for uniformity."""
     return generate_synthetic(seed=seed, n_recordings=n_recordings, fps=fps, n_pairs=n_pairs,
-                              noise_std=noise_std, incomplete_prob=incomplete_prob)
+                              noise_std=noise_std, incomplete_prob=incomplete_prob, artifacts=artifacts)
 
 
 LOADERS: dict[str, Callable[..., InteractionDataset]] = {
