@@ -185,7 +185,7 @@ def pose_agent(agent: Agent, torso: np.ndarray, wrists: dict) -> np.ndarray:
     n_steps = torso.shape[0]
     offs = np.stack([agent.local_offset(j) for j in TORSO_OFFSETS])  # (11, 3)
     hips = np.array([0.0, 0.0, agent.body.hip_height])
-    local = hips + np.einsum("tij,kj->tki", torso, offs)
+    local = hips + np.matmul(torso, offs.T).transpose(0, 2, 1)
     pts = np.empty((n_steps, len(UPPER_BODY_JOINTS), 3))
     pts[:, [_J[j] for j in TORSO_OFFSETS]] = agent.base + local @ agent.rot.T
     body = agent.body
