@@ -5,6 +5,7 @@
     regen-data describe [data=<loader>] [data.<option>=<value> ...] [prep.<option>=<value> ...] [--preprocessed]
     regen-data convert  [data=<loader>] [data.<option>=<value> ...] --out FILE.npz
     regen-data synth    --out DIR [--format archive|buetepage] [--seed N] [--recordings N]
+    regen-data stats    [data=<loader>] [data.<option>=<value> ...] [--json]
 
 Overrides are Hydra-style ``key=value`` tokens parsed here (values through
 ``yaml.safe_load``): ``data=<name>`` picks the loader (default synthetic),
@@ -28,6 +29,7 @@ from .archive import write_archive
 from .buetepage import write_buetepage
 from .loaders import LOADERS, load_dataset
 from .prepare import prepare_dataset
+from .stats import format_stats, motion_stats
 from .synthetic import generate_synthetic
 
 __all__ = ["main", "parse_overrides", "describe"]
@@ -121,6 +123,9 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--format", choices=("archive", "buetepage"), default="archive")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--recordings", type=int, default=192)
+    m = sub.add_parser("stats", help="per-class motion statistics of the observed agent's right wrist")
+    m.add_argument("overrides", nargs="*")
+    m.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return p
 
 
@@ -145,6 +150,10 @@ def main(argv=None) -> int:
             path = write_archive(ds, Path(args.out))
             logger.info("wrote %s", path)
             print(json.dumps({"out": str(path), "recordings": len(ds.recordings)}))
+        elif args.command == "stats":
+            loader, data_opts, _ = parse_overrides(args.overrides)
+            out = motion_stats(load_dataset(loader, **data_opts))
+            print(json.dumps(out, indent=2) if args.json else format_stats(out))
         else:
             ds = generate_synthetic(seed=args.seed, n_recordings=args.recordings)
             out_dir = Path(args.out)

@@ -162,7 +162,7 @@ def recording_stats(rec: Recording, ds: InteractionDataset) -> RecordingStats:
 
 def _subject_share(rows: list[RecordingStats]) -> tuple[float | None, float | None]:
     groups = np.array([-1 if r.group is None else r.group for r in rows])
-    if any(r.group is None for r in rows) or np.unique(groups).size < 2:
+    if any(r.group is None for r in rows) or not 2 <= np.unique(groups).size < len(rows):
         return None, None
     feats = np.array([[r.active_duration, r.amplitude_cm, r.active_duration / max(r.cycles, 1), *r.mean_position]
                       for r in rows])
@@ -177,21 +177,27 @@ def _subject_share(rows: list[RecordingStats]) -> tuple[float | None, float | No
     return (float(np.mean(shares)) if shares else None), float((k - 1) / (n - 1))
 
 
+def _mean(values) -> float | None:
+    """Mean of the finite values, or None where there are none (JSON-safe)."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=np.float64)
+    return float(v.mean()) if v.size else None
+
+
 def _summarise(rows: list[RecordingStats]) -> dict:
     share, chance = _subject_share(rows)
     seg_names = list(dict.fromkeys(k for r in rows for k in r.segments))
     per_rec = np.array([sum(len(r.segments.get(k, [])) for r in rows) for k in seg_names]) / len(rows)
     return {
         "recordings": len(rows),
-        "duration_s": float(np.mean([r.duration for r in rows])),
-        "active_duration_s": float(np.mean([r.active_duration for r in rows])),
-        "cycles": float(np.mean([r.cycles for r in rows])),
-        "amplitude_cm": float(np.mean([r.amplitude_cm for r in rows])),
-        "still_share": float(np.mean([r.still_share for r in rows])),
-        "high_frequency_share": float(np.nanmean([r.high_frequency_share for r in rows])),
+        "duration_s": _mean(r.duration for r in rows),
+        "active_duration_s": _mean(r.active_duration for r in rows),
+        "cycles": _mean(r.cycles for r in rows),
+        "amplitude_cm": _mean(r.amplitude_cm for r in rows),
+        "still_share": _mean(r.still_share for r in rows),
+        "high_frequency_share": _mean(r.high_frequency_share for r in rows),
         "subject_share": share,
         "subject_share_chance": chance,
-        "segment_s": {k: float(np.mean([v for r in rows for v in r.segments.get(k, [])])) for k in seg_names},
+        "segment_s": {k: _mean(v for r in rows for v in r.segments.get(k, [])) for k in seg_names},
         "segments_per_recording": {k: float(c) for k, c in zip(seg_names, per_rec)},
     }
 
