@@ -58,13 +58,13 @@ class _Style:
     amplitude: float
     height: float
     wave_height: float
-    wave_forward: float
+    wave_reach: float  # shoulder-to-wrist distance while waving, share of the arm's length
     wave_out: float
 
 
 def _draw_style(rng: np.random.Generator) -> _Style:
     return _Style(speed=rng.uniform(0.85, 1.2), amplitude=rng.uniform(0.75, 1.3), height=rng.uniform(-0.06, 0.06),
-                  wave_height=rng.uniform(0.05, 0.45), wave_forward=rng.uniform(0.08, 0.30),
+                  wave_height=rng.uniform(0.05, 0.45), wave_reach=rng.uniform(0.72, 0.88),
                   wave_out=rng.uniform(0.0, 0.12))
 
 
@@ -144,6 +144,7 @@ class _Path:
     primary: np.ndarray
     secondary: np.ndarray
     drift: np.ndarray
+    bulge: float = 0.06  # forward arc (m) of the initiation (half of it on the return)
 
 
 def _design_path(rng: np.random.Generator, interaction: str, agents: tuple[Agent, Agent], styles,
@@ -157,9 +158,11 @@ def _design_path(rng: np.random.Generator, interaction: str, agents: tuple[Agent
         p = _AMPLITUDE["wave"] * amp
         starts = []
         for agent, sh, st, side in ((leader, shoulders[0], styles[0], -1.0), (follower, shoulders[1], styles[1], 1.0)):
-            local = np.array([st.wave_forward, -st.wave_out + side * 0.5 * p, st.wave_height]) * agent.body.scale
-            starts.append(sh + agent.to_world(local))
-        return _Path(tuple(starts), p * left, rng.uniform(0.02, 0.05) * _UP, np.zeros(3))
+            height, out = st.wave_height * agent.body.scale, st.wave_out * agent.body.scale
+            reach = st.wave_reach * (agent.body.upper_arm + agent.body.forearm)
+            forward = np.sqrt(max(reach ** 2 - height ** 2 - out ** 2, 0.01))
+            starts.append(sh + agent.to_world(np.array([forward, side * 0.5 * p - out, height])))
+        return _Path(tuple(starts), p * left, rng.uniform(0.02, 0.05) * _UP, np.zeros(3), bulge=0.16)
     meet = 0.5 * (leader.base + follower.base)
     meet[1] += rng.uniform(-0.03, 0.03)
     shoulder_z = 0.5 * (shoulders[0][2] + shoulders[1][2])
@@ -215,7 +218,7 @@ def _move_agent(rng: np.random.Generator, k: int, agent: Agent, path: _Path, tl:
     ti0, ti1 = tl.init[0] + lag_i, tl.init[1]
     tr0 = tl.ret[0] + lag_r
     tr1 = tr0 + tl.ret[1] * (1.0 if k == 0 else rng.uniform(0.95, 1.1))
-    bulge = 0.06 * agent.to_world(np.array([1.0, 0.0, 0.0])) + 0.03 * _UP
+    bulge = path.bulge * agent.to_world(np.array([1.0, 0.0, 0.0])) + 0.03 * _UP
     m = t < ti1
     wrist[m] = _point_to_point(t[m], ti0, ti1, rest, path.start[k], bulge)
     m = t >= tr0

@@ -38,6 +38,7 @@ TORSO_OFFSETS = {
     "RightArm": (0.0, -0.175, 0.43),
 }
 _POLE_LOCAL = np.array([-0.4, 0.7, -1.0])  # elbow points back, out, down (y flipped per side)
+_POLE_FALLBACK = np.array([0.6, 0.2, -0.8])  # forward, out, down: for hands raised across the body
 # Sensor-noise scale per joint: extremities are tracked worse than the torso.
 _NOISE_SCALE = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.3, 1.6, 1.0, 1.2, 1.0, 1.0, 1.3, 1.6])
 _ARM_CHAINS = (("LeftArm", "LeftForeArm", "LeftHand"), ("RightArm", "RightForeArm", "RightHand"))
@@ -170,10 +171,21 @@ class Agent:
         hang = np.array([0.03, 0.04 * out, -0.96 * reach])
         return self.rest_shoulder(side) + self.to_world(hang)
 
-    def pole(self, side: str) -> np.ndarray:
-        p = _POLE_LOCAL.copy()
-        p[1] *= -1.0 if side == "Right" else 1.0
-        return self.to_world(p)
+    def pole(self, side: str, direction: np.ndarray) -> np.ndarray:
+        """Direction the elbow points to, ``(n_steps, 3)``, for unit shoulder-to-target ``direction`` ``(n_steps, 3)``.
+
+        Back, out and down; where the arm comes close to that direction (a
+        hand raised across the body) a second, forward-down pole takes over
+        smoothly, so the elbow never flips.
+        """
+        sign = -1.0 if side == "Right" else 1.0
+        poles = []
+        for local in (_POLE_LOCAL, _POLE_FALLBACK):
+            q = self.to_world(local * np.array([1.0, sign, 1.0]))
+            q = q / np.linalg.norm(q)
+            poles.append(q - (direction @ q)[:, None] * direction)
+        weight = 2.0 * (1.0 - np.linalg.norm(poles[0], axis=1)) ** 2
+        return poles[0] + weight[:, None] * poles[1]
 
 
 def pose_agent(agent: Agent, torso: np.ndarray, wrists: dict) -> np.ndarray:
@@ -191,7 +203,9 @@ def pose_agent(agent: Agent, torso: np.ndarray, wrists: dict) -> np.ndarray:
     body = agent.body
     for side, target in wrists.items():
         shoulder = pts[:, _J[f"{side}Arm"]]
-        angles = solve_arm_angles(shoulder, target, body.upper_arm, body.forearm, agent.pole(side))
+        reach = target - shoulder
+        direction = reach / np.maximum(np.linalg.norm(reach, axis=1, keepdims=True), 1e-12)
+        angles = solve_arm_angles(shoulder, target, body.upper_arm, body.forearm, agent.pole(side, direction))
         pts[:, _J[f"{side}ForeArm"]], pts[:, _J[f"{side}Hand"]] = pose_arm(shoulder, angles, body.upper_arm,
                                                                            body.forearm)
     return pts
