@@ -48,7 +48,7 @@ def test_match_boundaries():
 def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
     """ZCV on the normalised 5 Hz synthetic set vs the ground truth, tolerance 1 frame (0.2 s).
 
-    Measured (seed 0, 192 recordings, threshold 0.1): recall 0.974, precision 0.984 (the generator
+    Measured (seed 0, 192 recordings, threshold 0.1): recall 0.977, precision 0.984 (the generator
     before the continuous-cycle revision paused 0.2-0.35 s between cycles: 0.995, 0.993).
     """
     ds = synthetic()
@@ -68,4 +68,4 @@ def test_zcv_plus_structure_rule_recovers_the_frame_labels():
     zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
     assert zcv.segment_source == "zcv"
     agree = np.mean(np.concatenate([a == b for a, b in zip(gt.targets, zcv.targets)]))
-    assert agree >= 0.97  # measured 0.975 (seed 0, 192 recordings)
+    assert agree >= 0.97  # measured 0.976 (seed 0, 192 recordings)
