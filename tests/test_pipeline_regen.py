@@ -47,7 +47,7 @@ def test_raw_bip_with_optimal_classification_beats_holding_still(prep):
                                [prep.targets[i] for i in test], fps=prep.fps, stream=False)
     hold = _hold_mse(prep)
     assert res["optimal"]["coverage"] == 1.0
-    # measured: 0.086 vs 0.40 (seed 0, 96 recordings; 0.02 vs 0.22 before the continuous-cycle generator)
+    # measured: 0.098 vs 0.42 (seed 0, 96 recordings; 0.02 vs 0.22 before the continuous-cycle generator)
     assert res["optimal"]["bip_mse"] < 0.5 * hold, (res["optimal"]["bip_mse"], hold)
 
 
