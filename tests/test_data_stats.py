@@ -62,8 +62,8 @@ def test_synthetic_statistics_lie_in_bands_around_nuisi():
             assert lo <= value <= hi, (key, name, value, (lo, hi))
     for name in CLASSES:
         c = stats["classes"][name]
-        # NuiSI has no subject ids; a second real two-person set: 0.51. The old generator drew the
-        # style per recording (0.19 with its own chance level of 0.15).
+        # NuiSI has no subject ids (a second real two-person set: 0.51 per issue #12). The generator
+        # before this revision drew the style per recording: 0.23-0.30 here, chance level 0.15.
         assert c["subject_share_chance"] == pytest.approx(7 / 47)
         assert 0.25 <= c["subject_share"] <= 0.8, (name, c["subject_share"])
         assert set(c["segment_s"]) >= {"return"}
