@@ -9,7 +9,8 @@ from regen_bench.evaluation import evaluate_pipeline, run_interaction, stream_in
 from regen_bench.nets import Classifier, RWAE, limit_threads
 from regen_bench.pipeline import (BipConfig, GateConfig, MtlPerception, RawPerception, ReGenPipeline,
                                   build_library, collect_demos)
-from regen_bench.pipeline.artifacts import load_pipeline, save_library, save_pipeline
+from regen_bench.pipeline.artifacts import save_library, save_pipeline
+from regen_bench.pipeline.regen import load_pipeline
 
 CANDIDATES = (("gaussian", 3, 0.08), ("gaussian", 4, 0.05), ("polynomial", 3, None))
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .basis import BasisModel
-from .primitive import demo_phases, fit_weights, validate_demos, validate_offsets
+from .demos import demo_phases, fit_weights, validate_demos, validate_offsets
 
 __all__ = ["estimate_observation_noise", "demo_mse"]
 

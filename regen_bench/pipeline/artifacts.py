@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +9,7 @@ import numpy as np
 from regen_bench.pipeline.gating import GateConfig
 from regen_bench.pipeline.library import BipConfig, PrimitiveLibrary, fit_noise
 
-__all__ = ["save_library", "load_library", "save_pipeline", "load_pipeline"]
+__all__ = ["save_library", "load_library", "save_pipeline"]
 
 
 def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observed: int,
@@ -107,32 +106,3 @@ def save_pipeline(directory: Path, *, kind: str, library_dir: Path, nets: dict, 
         "gate": {"y_threshold": gate.y_threshold, "delta_threshold": gate.delta_threshold},
     })
     return directory
-
-
-def load_pipeline(path: str | Path, seed_index: int = 0):
-    """A :class:`ReGenPipeline` from a ``pipeline`` folder, or a job dir holding ``pipeline/seed<i>``."""
-    from regen_bench.data import Normalizer
-    from regen_bench.nets import load_model
-    from regen_bench.pipeline.regen import MtlPerception, RawPerception, ReGenPipeline, SeparatePerception
-
-    path = Path(path)
-    if not (path / "manifest.json").is_file():
-        cand = path / "pipeline" / f"seed{seed_index}"
-        if not (cand / "manifest.json").is_file():
-            raise ValueError(f"{path}: no pipeline manifest.json here nor in pipeline/seed{seed_index}/; "
-                             "pass a finished cell's job directory")
-        path = cand
-    meta = json.loads((path / "manifest.json").read_text())
-    nets = {role: load_model(path / f"{role}.pt") for role in meta["nets"]}
-    kind = meta["kind"]
-    if kind == "mtl_rwae":
-        perception = MtlPerception(nets["rwae"])
-    elif kind == "rwae_cl":
-        perception = SeparatePerception(nets["rwae"], nets["classifier"])
-    elif kind == "cl":
-        perception = RawPerception(nets["classifier"])
-    else:
-        raise ValueError(f"{path / 'manifest.json'}: unknown model kind {kind!r}")
-    return ReGenPipeline(perception, load_library(path / "library"), GateConfig(**meta["gate"]),
-                         Normalizer.from_dict(meta["observed_norm"]),
-                         Normalizer.from_dict(meta["controlled_norm"]))

@@ -9,17 +9,19 @@ the whole step took. No Hydra, no file writes, nothing that grows with time.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from regen_bench.pipeline.artifacts import load_library
 from regen_bench.pipeline.gating import GateConfig, decide_gate
 from regen_bench.pipeline.library import PrimitiveLibrary
 
 __all__ = ["StepOutput", "Perception", "MtlPerception", "SeparatePerception", "RawPerception",
-           "Conditioner", "ReGenPipeline"]
+           "Conditioner", "ReGenPipeline", "load_pipeline"]
 
 
 @dataclass(frozen=True)
@@ -220,8 +222,6 @@ class ReGenPipeline:
     @classmethod
     def from_run(cls, path: str | Path, seed_index: int = 0) -> "ReGenPipeline":
         """Load the pipeline of a finished cell (its ``sweeps/`` job directory or ``pipeline/`` folder)."""
-        from regen_bench.pipeline.artifacts import load_pipeline
-
         return load_pipeline(path, seed_index=seed_index)
 
     def library_controlled_dims(self) -> int:
@@ -248,3 +248,31 @@ class ReGenPipeline:
                           branch=decision.branch, phase=phase, controlled=out_m,
                           controlled_normalised=cmd.copy(), bip_seconds=bip_s,
                           step_seconds=time.perf_counter() - t0)
+
+
+def load_pipeline(path: str | Path, seed_index: int = 0):
+    """A :class:`ReGenPipeline` from a ``pipeline`` folder, or a job dir holding ``pipeline/seed<i>``."""
+    from regen_bench.data import Normalizer
+    from regen_bench.nets import load_model
+
+    path = Path(path)
+    if not (path / "manifest.json").is_file():
+        cand = path / "pipeline" / f"seed{seed_index}"
+        if not (cand / "manifest.json").is_file():
+            raise ValueError(f"{path}: no pipeline manifest.json here nor in pipeline/seed{seed_index}/; "
+                             "pass a finished cell's job directory")
+        path = cand
+    meta = json.loads((path / "manifest.json").read_text())
+    nets = {role: load_model(path / f"{role}.pt") for role in meta["nets"]}
+    kind = meta["kind"]
+    if kind == "mtl_rwae":
+        perception = MtlPerception(nets["rwae"])
+    elif kind == "rwae_cl":
+        perception = SeparatePerception(nets["rwae"], nets["classifier"])
+    elif kind == "cl":
+        perception = RawPerception(nets["classifier"])
+    else:
+        raise ValueError(f"{path / 'manifest.json'}: unknown model kind {kind!r}")
+    return ReGenPipeline(perception, load_library(path / "library"), GateConfig(**meta["gate"]),
+                         Normalizer.from_dict(meta["observed_norm"]),
+                         Normalizer.from_dict(meta["controlled_norm"]))

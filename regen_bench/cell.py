@@ -1,0 +1,171 @@
+"""One grid cell's computation: load -> prepare -> search + refit -> BIP library -> evaluate -> record.
+
+No Hydra here: everything is read from a :class:`~regen_bench.stages.CellSpec`.
+The stages themselves (and their cache keys) live in :mod:`regen_bench.stages`,
+the metric rows in :mod:`regen_bench.evaluation.cell_metrics` and the record
+files in :mod:`regen_bench.tracking.cell_record`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from regen_bench.stages import CellSpec, derive_seed, load_search, run_library_stage, run_search_stage, search_key
+
+__all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
+
+log = logging.getLogger("regen_bench")
+
+#: keys of the ``data`` group that describe the dataset instead of being loader options
+DATA_META_KEYS = {"name", "loader", "target_fps", "observed_dofs", "controlled_dofs"}
+
+_ROLES = {"mtl_rwae": ["mtl"], "rwae_cl": ["rwae", "classifier"], "cl": ["classifier"]}
+
+
+def load_prepared(spec: CellSpec):
+    """Load the dataset, subsample it per the profile, prepare it for the setting.
+
+    Returns ``(dataset, prepared, data_key)``.
+    """
+    from regen_bench.cache import stage_key
+    from regen_bench.data import load_dataset, prepare_dataset
+
+    options = {k: v for k, v in spec.data.items() if k not in DATA_META_KEYS}
+    ds = load_dataset(spec.data["loader"], **options)
+    if spec.max_recordings and len(ds.recordings) > spec.max_recordings:
+        ds = subsample_recordings(ds, int(spec.max_recordings), spec.seed)
+    kwargs = dict(setting=spec.setting, target_fps=float(spec.data.get("target_fps", 5.0)),
+                  test_fraction=spec.test_fraction, n_folds=spec.n_folds, seed=spec.seed,
+                  segment_source=spec.segment_source)
+    if spec.zcv_threshold is not None:
+        kwargs["zcv_threshold"] = float(spec.zcv_threshold)
+    for key in ("observed_dofs", "controlled_dofs"):  # DOF names or indices to keep (null: all)
+        if spec.data.get(key) is not None:
+            kwargs[key] = list(spec.data[key])
+    prep = prepare_dataset(ds, **kwargs)
+    key_cfg = {"target_fps": kwargs["target_fps"], "test_fraction": spec.test_fraction,
+               "n_folds": spec.n_folds, "max_recordings": spec.max_recordings}
+    key_cfg.update({k: kwargs[k] for k in ("observed_dofs", "controlled_dofs") if k in kwargs})
+    data_key = stage_key("data", "1", key_cfg, fingerprint=ds.fingerprint(), seed=spec.seed)
+    return ds, prep, data_key
+
+
+def subsample_recordings(ds, n: int, seed: int):
+    """A deterministic class-balanced subset of ``n`` recordings (profile.max_recordings)."""
+    rng = np.random.default_rng(derive_seed(seed, "subsample"))
+    labels = np.array([r.label for r in ds.recordings])
+    classes = np.unique(labels)
+    per = int(np.ceil(n / len(classes)))
+    keep = []
+    for c in classes:
+        idx = np.flatnonzero(labels == c)
+        keep.extend(sorted(rng.permutation(idx)[:per].tolist()))
+    keep = sorted(keep)[:n] if len(keep) > n else sorted(keep)
+    return ds.with_recordings([ds.recordings[i] for i in keep])
+
+
+def open_cell_storage(spec: CellSpec):
+    """The Optuna storage of the cell's studies (``tuning.storage`` or a journal under sweeps/)."""
+    from filelock import FileLock
+
+    from regen_bench.tuning import open_storage
+
+    root = Path(spec.sweeps) / "optuna"
+    root.mkdir(parents=True, exist_ok=True)
+    # an RDB schema created by two jobs at once races: create it under a machine-wide lock
+    with FileLock(root / "storage.lock"):
+        return open_storage(spec.storage, root / "journal.log")
+
+
+def _check_shared_encoder(spec: CellSpec, prep) -> None:
+    if spec.model_kind in ("mtl_rwae", "rwae_cl") and prep.observed[0].shape[1] != prep.controlled[0].shape[1]:
+        raise ValueError(f"model {spec.model_name}: the shared RWAE encoder needs the same number of DOFs "
+                         f"for both agents; data {spec.data['name']} has {prep.observed[0].shape[1]} observed "
+                         f"and {prep.controlled[0].shape[1]} controlled (use model=cl)")
+
+
+def _stage_row(stage: str, key: str, hit, **extra) -> dict:
+    return {"stage": stage, "key": key, "reused": bool(hit.reused), **extra,
+            "seconds": float(hit.meta.get("seconds", 0.0)), "wall_seconds": float(hit.seconds)}
+
+
+def _perception_for_seed(spec: CellSpec, searches: dict, s: int, data_key: str, prep):
+    """(perception, nets by role, representation key) of refit seed ``s``."""
+    from regen_bench.pipeline import MtlPerception, RawPerception, SeparatePerception
+
+    kind = spec.model_kind
+    if kind == "mtl_rwae":
+        net = searches["mtl"][0][s]
+        return MtlPerception(net), {"rwae": net}, f"{search_key(spec, 'mtl', data_key, prep.fingerprint)}/s{s}"
+    if kind == "rwae_cl":
+        rwae, clf = searches["rwae"][0][s], searches["classifier"][0][s]
+        return (SeparatePerception(rwae, clf), {"rwae": rwae, "classifier": clf},
+                f"{search_key(spec, 'rwae', data_key, prep.fingerprint)}/s{s}")
+    clf = searches["classifier"][0][s]
+    return RawPerception(clf), {"classifier": clf}, "raw"
+
+
+def _representations(nets: dict, prep):
+    """Per-recording (observed, controlled) trajectories the BIPs see: latent, or raw for CL only."""
+    if "rwae" not in nets:
+        return list(prep.observed), list(prep.controlled)
+    enc = nets["rwae"]
+    return ([enc.encode(x).astype(np.float64) for x in prep.observed],
+            [enc.encode(x).astype(np.float64) for x in prep.controlled])
+
+
+def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):
+    """Library stage, saved pipeline and both tables' metrics of refit seed ``s``; returns NN generations."""
+    from regen_bench.evaluation.cell_metrics import evaluate_pipeline_cached, metric_row, network_rows
+    from regen_bench.pipeline import GateConfig, ReGenPipeline
+    from regen_bench.pipeline.artifacts import load_library, save_pipeline
+
+    perception, nets, rep_key = _perception_for_seed(spec, searches, s, data_key, prep)
+    obs_rep, ctl_rep = _representations(nets, prep)
+    lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
+    stages.append(_stage_row("library", lkey, lhit, seed=s))
+    gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
+    pipe = ReGenPipeline(perception, load_library(lhit.path), gate, prep.norm_observed, prep.norm_controlled)
+    save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
+                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
+    test = list(prep.test_idx)
+    for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
+        rows[name].extend(part)
+    # Table 4.4: pipeline metrics, optimal and NN classification
+    pip_m, generated = evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
+    for mode, mets in pip_m.items():
+        rows["metrics"].extend(metric_row(spec, s, "4.4", mode, m, v) for m, v in mets.items())
+    return generated["nn"]
+
+
+def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
+    """All stages of one cell; writes the record files into ``out``; returns a short summary."""
+    from regen_bench.cache import StageCache
+    from regen_bench.tracking.cell_record import select_examples, write_record
+
+    t_start = time.perf_counter()
+    ds, prep, data_key = load_prepared(spec)
+    _check_shared_encoder(spec, prep)
+    cache = StageCache(Path(spec.sweeps) / "cache", enabled=spec.cache)
+    storage = open_cell_storage(spec)
+    stages = [{"stage": "prep", "key": prep.fingerprint, "reused": False, "seconds": 0.0}]
+    searches = {}
+    for role in _ROLES[spec.model_kind]:
+        hit, key = run_search_stage(cache, spec, role, prep, data_key, storage)
+        models, meta = load_search(hit)
+        searches[role] = (models, meta, hit)
+        stages.append(_stage_row(role, key, hit))
+    rows = {"metrics": [], "per_class": [], "confusion": []}
+    examples = []
+    for s in range(spec.refit_seeds):
+        generated_nn = _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows)
+        if s == 0:
+            examples = select_examples(prep, list(prep.test_idx), generated_nn)
+    write_record(spec, out, ds, prep, searches, stages, rows, examples, time.perf_counter() - t_start)
+    cs = cache.stats()
+    cache.close()
+    return {"stages_reused": sum(st["reused"] for st in stages[1:]), "stages": len(stages) - 1, "cache": cs}

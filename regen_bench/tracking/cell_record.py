@@ -1,0 +1,188 @@
+"""A cell's record files: environment capture, record.json and the tidy CSVs (no Hydra here).
+
+The file layout is documented in :mod:`regen_bench.tracking.records`; this
+module turns a computed cell (its spec, dataset, prepared data, searches,
+stages and metric rows) into those files.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples, write_json
+
+__all__ = ["cell_axes", "capture_environment", "base_record", "write_record", "select_examples",
+           "zcv_frame"]
+
+_HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]
+
+
+def cell_axes(spec) -> dict:
+    """The grid axes of a cell: data, segmentation and model names."""
+    return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name}
+
+
+def capture_environment() -> dict:
+    """Package versions, git revision, Python, platform, CPU/GPU and host of this process."""
+    import importlib.metadata as md
+
+    versions = {}
+    for pkg in ("regen_bench", "numpy", "scipy", "torch", "optuna", "hydra-core", "pandas"):
+        try:
+            versions[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            versions[pkg] = None
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        rev = None
+    gpu = None
+    try:
+        import torch
+
+        if torch.cuda.is_available():
+            gpu = torch.cuda.get_device_name(0)
+    except (ImportError, RuntimeError):
+        gpu = None
+    return {"versions": versions, "git_revision": rev, "python": sys.version.split()[0],
+            "platform": platform.platform(), "cpu": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "gpu": gpu, "host": socket.gethostname()}
+
+
+def base_record(spec, ds) -> dict:
+    """The part of record.json known before (or without) computing: config, seeds, environment."""
+    from regen_bench.stages import derive_seed
+
+    return {"format_version": FORMAT_VERSION, "cell": spec.cell, "sweep": spec.sweep_name,
+            "axes": cell_axes(spec),
+            "config": spec.extra.get("config", {}), "seed": spec.seed,
+            "refit_seeds": [derive_seed(spec.seed, "refit", s) for s in range(spec.refit_seeds)],
+            "search_space": spec.space, "environment": capture_environment(),
+            "dataset": None if ds is None else {"fingerprint": ds.fingerprint(), "name": spec.data["name"],
+                                                "recordings": len(ds.recordings), "fps": ds.fps}}
+
+
+def _search_rows(spec, searches) -> tuple[dict, list, list]:
+    """(best params per network, trials.csv rows, history.csv rows) of the cell's searches."""
+    best, trial_rows, hist_rows = {}, [], []
+    for role, (_, meta, _) in searches.items():
+        name = {"mtl": "rwae", "rwae": "rwae", "classifier": "classifier"}[role]
+        params = dict(meta["best"]["params"])
+        if role == "classifier":
+            params = {k: v for k, v in params.items() if k in ("lr", "dropout")}
+        best[name] = params
+        for t in meta["trials"]:
+            row = {"cell": spec.cell, "role": role, "trial": t["trial"], "state": t["state"],
+                   "value": t["value"], "reason": t["reason"]}
+            row.update({f"param_{k}": v for k, v in sorted(t["params"].items())})
+            row.update({f"fold_{i}": v for i, v in enumerate(t["folds"])})
+            trial_rows.append(row)
+        for h in meta["history"]:
+            hist_rows.append({"cell": spec.cell, **h})
+    return best, trial_rows, hist_rows
+
+
+def _class_distribution(spec, prep) -> pd.DataFrame:
+    """Timesteps per interaction class (and per segment class when segmented)."""
+    dist = []
+    for i in range(len(prep.targets)):
+        dist.append(("interaction", prep.interaction_names[int(prep.interaction[i])], len(prep.targets[i])))
+    rows = pd.DataFrame(dist, columns=["level", "class", "timesteps"]).groupby(
+        ["level", "class"], sort=True)["timesteps"].sum().reset_index()
+    if spec.level == "segment":
+        counts = np.bincount(np.concatenate(prep.targets), minlength=len(prep.class_names))
+        rows = pd.concat([rows, pd.DataFrame({"level": "segment", "class": list(prep.class_names),
+                                              "timesteps": counts})], ignore_index=True)
+    rows.insert(0, "cell", spec.cell)
+    return rows
+
+
+def _zcv_threshold(spec) -> float:
+    if spec.zcv_threshold is not None:
+        return float(spec.zcv_threshold)
+    from regen_bench.segmentation import DEFAULT_ZCV_THRESHOLD
+
+    return float(DEFAULT_ZCV_THRESHOLD)
+
+
+def _write_examples(out: Path, prep, examples) -> None:
+    edges = None
+    try:
+        from regen_bench.data import skeleton_edges
+
+        if prep.raw_observed[0].shape[1] == 45:
+            edges = np.asarray(skeleton_edges())
+    except ImportError:
+        edges = None
+    write_examples(out / "examples.npz", examples, fps=prep.fps,
+                   dof_names_observed=list(prep.dof_names_observed) if prep.dof_names_observed else None,
+                   dof_names_controlled=list(prep.dof_names_controlled) if prep.dof_names_controlled else None,
+                   skeleton_edges=edges)
+
+
+def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, examples, seconds: float) -> None:
+    """Write record.json and the tidy files of a computed cell into ``out``.
+
+    ``rows``: ``{"metrics", "per_class", "confusion"}`` lists of row dicts;
+    ``searches``: ``{role: (models, search.json dict, CacheHit)}``.
+    """
+    from regen_bench.segmentation import zcv_signals
+
+    rec = base_record(spec, ds)
+    best, trial_rows, hist_rows = _search_rows(spec, searches)
+    rec.update({"best_params": best, "classes": list(prep.class_names), "class_names": list(prep.class_names),
+                "class_cyclic": [bool(c) for c in prep.class_cyclic],
+                "interaction_names": list(prep.interaction_names), "stages": stages,
+                "timings": {"cell_seconds": seconds}, "fps": prep.fps,
+                "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)}})
+    write_json(out / "record.json", rec)
+    write_csv(out / "metrics.csv", pd.DataFrame(rows["metrics"], columns=METRIC_COLUMNS))
+    write_csv(out / "per_class.csv", pd.DataFrame(rows["per_class"]))
+    write_csv(out / "confusion.csv", pd.DataFrame(rows["confusion"]))
+    write_csv(out / "trials.csv", pd.DataFrame(trial_rows))
+    write_csv(out / "history.csv", pd.DataFrame(hist_rows).reindex(columns=_HISTORY_COLUMNS))
+    write_csv(out / "class_distribution.csv", _class_distribution(spec, prep))
+    # Figure 3.2: the zero-velocity segmentation of one DOF of one training recording
+    r = int(prep.train_idx[0])
+    dof = int(np.argmax(np.var(prep.raw_observed[r], axis=0)))
+    write_csv(out / "zcv_example.csv", zcv_frame(zcv_signals(prep.observed[r][:, dof], _zcv_threshold(spec))))
+    _write_examples(out, prep, examples)
+
+
+def select_examples(prep, test, generated_nn) -> list[dict]:
+    """One test interaction per interaction class (metres)."""
+    out, seen = [], set()
+    for j, i in enumerate(test):
+        c = int(prep.interaction[i])
+        if c in seen:
+            continue
+        seen.add(c)
+        out.append({"name": f"test{i}", "class": prep.interaction_names[c],
+                    "observed": prep.raw_observed[i], "recorded": prep.raw_controlled[i],
+                    "generated": generated_nn[j],
+                    "labels": np.array([prep.class_names[k] for k in prep.targets[i]])})
+    return out
+
+
+def zcv_frame(sig) -> pd.DataFrame:
+    """Figure 3.2 signals as a tidy frame: t, position, velocity, threshold, event."""
+    pos = np.asarray(sig.position)
+    vel = np.asarray(sig.velocity)
+    thr = float(sig.threshold)
+    enter = np.asarray(sig.entries, dtype=int)
+    exit_ = np.asarray(sig.exits, dtype=int)
+    n = min(len(pos), len(vel))
+    event = np.array([""] * n, dtype=object)
+    event[enter[enter < n]] = "enter"
+    event[exit_[exit_ < n]] = "exit"
+    return pd.DataFrame({"t": np.arange(n), "position": pos[:n], "velocity": vel[:n],
+                         "threshold": thr, "event": event})
