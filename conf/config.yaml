@@ -35,4 +35,4 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]
+        exclude_keys: [sweep, force, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]

@@ -51,7 +51,7 @@ def spec_from_config(cfg) -> CellSpec:
         extra={"config": c, "torch_threads": int(c.get("torch_threads", 1)),
                "max_parallel_cells": int(c.get("max_parallel_cells", 2)),
                "progress": bool(c.get("progress", False)),
-               "profile_name": prof["name"]})
+               "profile_name": prof["name"], "force": bool(c.get("force", False))})
 
 
 def _job_dir(spec: CellSpec) -> Path:
@@ -67,8 +67,12 @@ def run_cell(cfg) -> float | None:
     """Hydra job body: run (or skip) one cell and write its record; returns the cell's seconds."""
     from regen_bench.nets import limit_threads
     from regen_bench.tracking.runner import execute_cell
+    from regen_bench.tracking.summary import preview_notice
 
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] %(message)s")
     spec = spec_from_config(cfg)
+    notice = preview_notice(spec.extra["config"]["profile"])
+    if notice:
+        log.warning(notice)
     limit_threads(spec.extra["torch_threads"])
     return execute_cell(spec, _job_dir(spec), compute_cell)

@@ -92,9 +92,13 @@ def test_thesis_identities_hold_through_shared_stages(smoke):
     # and the records say which stages were reused
     rec = json.loads((cells["rwae_cl-noseg"] / "record.json").read_text())
     assert any(st["stage"] == "rwae" for st in rec["stages"])
-    reused = sum(st["reused"] for c in cells.values()
-                 for st in json.loads((c / "record.json").read_text())["stages"])
-    assert reused >= 4
+    reused = {(name, st["stage"]) for name, c in cells.items()
+              for st in json.loads((c / "record.json").read_text())["stages"] if st["reused"]}
+    # the grid runs seg, segw, noseg in turn: the plain RWAE is segmentation-free, CL-only reuses the
+    # classifier of RWAE + CL, and SegW reuses Seg's libraries (same segments) and their optimal metrics
+    assert reused == {("rwae_cl-segw", "rwae"), ("rwae_cl-noseg", "rwae"), ("cl-seg", "classifier"),
+                      ("cl-segw", "classifier"), ("cl-noseg", "classifier"), ("rwae_cl-segw", "library"),
+                      ("rwae_cl-segw", "optimal"), ("cl-segw", "library"), ("cl-segw", "optimal")}
 
 
 def test_rerun_skips_finished_cells(smoke):
@@ -103,7 +107,9 @@ def test_rerun_skips_finished_cells(smoke):
     t0 = time.perf_counter()
     proc = subprocess.run(_sweep_cmd(tmp), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "already done" in proc.stderr + proc.stdout
+    log = proc.stderr + proc.stdout
+    assert "already done" in log and "+force=true" in log and "sweep_name=" in log
+    assert "smoke-grade preview" in log and "profile=thesis" in log
     after = {n: (d / "metrics.csv").read_bytes() for n, d in _cells(tmp / "results").items()}
     assert before == after
 
@@ -161,3 +167,18 @@ def test_report_from_the_smoke_sweep(smoke, tmp_path):
     text = t43[0].read_text()
     for cell in ("mtl_rwae", "rwae_cl", "cl"):
         assert cell in text
+
+
+def test_force_recomputes_a_finished_record_from_the_stage_cache(smoke):
+    tmp, _ = smoke
+    cell = _cells(tmp / "results")["cl-seg"]
+    before = json.loads((cell / "status.json").read_text())
+    cmd = [sys.executable, "-m", "regen_bench", "profile=smoke", "model=cl", "segmentation=seg", "+force=true",
+           f"paths.results={tmp}/results", f"paths.sweeps={tmp}/sweeps"]
+    proc = subprocess.run(cmd, cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "already done" not in proc.stderr + proc.stdout
+    after = json.loads((cell / "status.json").read_text())
+    assert after["status"] == "done" and after["finished"] > before["finished"]
+    stages = json.loads((cell / "record.json").read_text())["stages"]
+    assert [st["stage"] for st in stages if not st["reused"]] == ["prep"], stages

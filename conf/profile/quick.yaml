@@ -7,3 +7,4 @@ epochs: 12
 n_trials: 2
 refit_seeds: 1
 max_recordings: 96
+preview: true

@@ -8,3 +8,4 @@ n_trials: 2
 n_folds: 2
 refit_seeds: 1
 max_recordings: 24
+preview: true

@@ -8,3 +8,4 @@ test_fraction: 0.2
 refit_seeds: 3
 patience: null
 max_recordings: null
+preview: false          # true: a smoke-grade preview; the run's first log lines say so

@@ -1,12 +1,17 @@
 """``regen-report``: tables and figures from tidy results, no training code involved.
 
-    regen-report [RESULTS_DIR ...] [--out report/] [--no-animations] [--tables-only]
+    regen-report [RESULTS_DIR ...] [--out DIR] [--no-animations] [--tables-only]
                  [--max-frames N] [-j JOBS] [-v]
 
 Reads every cell (a folder with ``status.json``) under the given results
 folders (default ``results/``) and writes ``tables/``, ``figures/``,
-``animations/``, ``index.md`` and ``index.html`` under ``--out``. Exit
-status 2 with one line on stderr when the records cannot be reported.
+``animations/``, ``index.md`` and ``index.html`` under ``--out`` (default
+``sweeps/report/<results folder names>``, git-ignored). The committed
+reference report is rebuilt only when asked: ``regen-report results/reference
+--out report``. regen-report owns the folders it writes (a ``.regen-report``
+marker): it removes their stale files and refuses a non-empty folder without
+the marker. Exit status 2 with one line on stderr when the records cannot be
+reported.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import pandas as pd
 
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
 from regen_bench.reporting.index import Artifact, write_index
+from regen_bench.reporting.outdir import OutDirError, claim_out_dir, default_out_dir, remove_stale_files
 from regen_bench.tracking.records import RecordError
 
 __all__ = ["main", "build_report"]
@@ -40,6 +46,162 @@ def _rel(path: Path, out: Path) -> str:
     return path.relative_to(out).as_posix()
 
 
+class _Report:
+    """The files and index entries of one report build under ``out``."""
+
+    def __init__(self, out: Path, figures: bool):
+        self.out, self.figures = out, figures
+        self.tables_dir, self.figures_dir, self.anim_dir = out / "tables", out / "figures", out / "animations"
+        self.written: list[Path] = []
+        self.artifacts: list[Artifact] = []
+
+    def add_table(self, table, section: str) -> None:
+        from regen_bench.reporting import tables as T
+
+        paths = T.write_table(table, self.tables_dir)
+        self.written.extend(paths)
+        self.artifacts.append(Artifact("table", table.title, table.caption,
+                                       [_rel(p, self.out) for p in sorted(paths, key=_table_order)],
+                                       html=T.to_html(table), section=section))
+
+    def add_figure(self, paths, title: str, caption: str, section: str) -> None:
+        if not paths:
+            return
+        self.written.extend(paths)
+        self.artifacts.append(Artifact("figure", title, caption, [_rel(p, self.out) for p in paths],
+                                       section=section))
+
+    def draw(self, make, stem: str):
+        from regen_bench.reporting import figures as F
+
+        if not self.figures:
+            return None
+        fig = make()
+        if fig is None:
+            log.info("skipped %s: no data", stem)
+            return None
+        return F.save_figure(fig, self.figures_dir, stem)
+
+
+def _submit_config_jobs(report: _Report, results: Results, pool, animations: bool, max_frames: int,
+                        several: bool):
+    """Per-configuration example figures and GIFs, submitted to the pool first (they overlap the rest)."""
+    example_jobs, gif_jobs = [], []
+    if not report.figures:
+        return example_jobs, gif_jobs
+    for data in results.datasets:
+        for _, cfg in results.configurations(data).iterrows():
+            if cfg["status"] != "done":
+                continue
+            ex = _config_examples(results, cfg)
+            sfx = f"_{_slug(data)}" if several else ""
+            label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
+            stem = f"examples_{_config_slug(cfg)}{sfx}"
+            example_jobs.append((data, label, _submit(pool, _render_examples, ex, label,
+                                                      report.figures_dir, stem)))
+            if animations and not ex.empty:
+                example = ex.sort_values("index").iloc[0]
+                path = report.anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
+                gif_jobs.append((data, label, example, _submit(
+                    pool, _render_gif, example, path, f"{label}: {example['class']}", max_frames)))
+    return example_jobs, gif_jobs
+
+
+def _add_dataset_sections(report: _Report, results: Results, summary, thesis, data: str,
+                          several: bool) -> list[pd.DataFrame]:
+    """The tables and summary figures of one data set; returns its confusion rows."""
+    from regen_bench.reporting import figures as F
+    from regen_bench.reporting import tables as T
+
+    configs = results.configurations(data)
+    sfx = f"_{_slug(data)}" if several else ""
+    on = f" ({data})" if several else ""
+    section = f"Tables{on}"
+    report.add_table(T.table_43(summary, configs, data=data, several=several), section)
+    report.add_table(T.table_44(summary, configs, data=data, several=several), section)
+    report.add_table(T.table_a1(results.records, results.trials, configs, data=data, several=several), section)
+    report.add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several), section)
+    confusion_rows = _confusion_rows(results, configs, F)
+    section = f"Figures{on}"
+    report.add_figure(report.draw(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}"),
+                      f"Figure 4.7: confusion matrices{on}",
+                      "Row-normalised confusion matrices (rows: true class) of the NN "
+                      "classification per configuration; rows = model, columns = segmentation.", section)
+    report.add_figure(report.draw(lambda: F.class_distribution_figure(results, data),
+                                  f"fig_4_2_class_distribution{sfx}"),
+                      f"Figure 4.2: class distribution{on}",
+                      "Timesteps per interaction class (first row) and per segment class "
+                      "(second row).", section)
+    report.add_figure(report.draw(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}"),
+                      f"Figure 3.2: zero-velocity segmentation{on}",
+                      "One DOF: position with the steps where |velocity| enters/exits the "
+                      "threshold band (top), velocity with the ±threshold band (bottom).", section)
+    report.add_figure(report.draw(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}"),
+                      f"Training curves{on}",
+                      "Train and validation loss per epoch, one panel per configuration and "
+                      "network role (mean over seeds, band = min..max).", section)
+    report.add_figure(report.draw(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}"),
+                      f"BIP conditioning time{on}",
+                      "Mean (filled) and p99 (hollow) BIP conditioning time against the number "
+                      "of BIP DOFs per configuration and classification, benchmark curves "
+                      "where present, and the 1/f real-time budgets.", section)
+    return confusion_rows
+
+
+def _add_confusion_data(report: _Report, confusion_rows: list[pd.DataFrame]) -> None:
+    from regen_bench.reporting import tables as T
+
+    if not confusion_rows:
+        return
+    frame = pd.concat(confusion_rows, ignore_index=True)
+    path = T.write_text(report.tables_dir / "confusion.csv", frame.to_csv(
+        index=False, lineterminator="\n", float_format="%.12g"))
+    report.written.append(path)
+    report.artifacts.append(Artifact("data", "Confusion matrices (data)",
+                                     "Row-normalised confusion matrices of Figure 4.7 as tidy "
+                                     "rows (data, variant, model, segmentation, true, pred, value).",
+                                     [_rel(path, report.out)], section="Data"))
+
+
+def _collect_config_jobs(report: _Report, example_jobs, gif_jobs, several: bool,
+                         progress: bool | None) -> None:
+    """Wait for the per-configuration figures and GIFs and add them to the index."""
+    for data, label, job in example_jobs:
+        on = f" ({data})" if several else ""
+        report.add_figure(job.result(), f"Examples: {label}{on}",
+                          "One test interaction per class: observed agent (blue), recorded (black) "
+                          "and generated (red, dashed) controlled agent; right hand x/y/z.",
+                          f"Example interactions{on}")
+    if not gif_jobs:
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(gif_jobs), desc="animations", unit="gif", leave=False,
+               disable=None if progress is None else not progress)
+    with bar:
+        for data, label, example, job in gif_jobs:
+            path = job.result()
+            bar.update(1)
+            report.written.append(path)
+            on = f" ({data})" if several else ""
+            report.artifacts.append(Artifact(
+                "animation", f"Animation: {label}{on}",
+                f"Test interaction '{example['name']}' ({example['class']}): observed agent "
+                "(blue), recorded (grey) and generated (red, dashed) controlled agent in 3D.",
+                [_rel(path, report.out)], section=f"Animations{on}"))
+
+
+def _summary_lines(results: Results) -> list[str]:
+    n_done = int((results.records["status"] == "done").sum())
+    n_failed = int((results.records["status"] != "done").sum())
+    return [f"{len(results.records)} cells ({n_done} done, {n_failed} failed) from "
+            f"{results.records['sweep'].nunique()} sweep(s): "
+            + ", ".join(sorted(results.records["sweep"].astype(str).unique())),
+            "data set(s): " + ", ".join(results.datasets),
+            "seeds per configuration: mean ± sample std where several; numbers rounded "
+            "to 5 decimals; best per column in bold."]
+
+
 def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool = True,
                  animations: bool = True, max_frames: int = 40, jobs: int | None = None,
                  progress: bool | None = None) -> list[Path]:
@@ -49,6 +211,9 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     ``animations=False`` skips the GIFs; ``jobs``: worker processes for the
     per-configuration figures and GIFs (default: up to 2, one per CPU; 1 = no
     pool); ``progress``: tqdm bar for the GIFs (None: only on a terminal).
+    ``out`` is claimed (:func:`~regen_bench.reporting.outdir.claim_out_dir`):
+    a non-empty folder regen-report did not write is refused, and the files of
+    an earlier build that this one did not write are removed.
 
     Raises :class:`ReportError` (a ``ValueError`` naming the file) when the
     results are missing, empty, of another format or lack a metric.
@@ -57,148 +222,29 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     from regen_bench.reporting import tables as T
 
     t0 = time.perf_counter()
-    out = Path(out)
     results = load_results(list(dirs))
     T.check_metrics(results.metrics, results.records)
     summary = T.summarise_metrics(results.metrics)
     thesis = T.load_thesis_values()
-    datasets = results.datasets
-    several = len(datasets) > 1
-    tables_dir, figures_dir, anim_dir = out / "tables", out / "figures", out / "animations"
-    written: list[Path] = []
-    artifacts: list[Artifact] = []
-
-    # the per-configuration work (example figures, GIFs) goes to worker processes first,
-    # so it overlaps with the tables and the summary figures drawn here
-    per_config = [(data, cfg, _config_examples(results, cfg)) for data in datasets
-                  for _, cfg in results.configurations(data).iterrows() if cfg["status"] == "done"]
-    pool = _pool(jobs) if figures and per_config else None
-    example_jobs, gif_jobs = [], []
+    several = len(results.datasets) > 1
+    report = _Report(claim_out_dir(out), figures)
+    has_configs = any((results.configurations(d)["status"] == "done").any() for d in results.datasets)
+    pool = _pool(jobs) if figures and has_configs else None
     try:
-        if figures:
-            for data, cfg, ex in per_config:
-                sfx = f"_{_slug(data)}" if several else ""
-                label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
-                stem = f"examples_{_config_slug(cfg)}{sfx}"
-                example_jobs.append((data, label, _submit(pool, _render_examples, ex, label,
-                                                          figures_dir, stem)))
-                if animations and not ex.empty:
-                    example = ex.sort_values("index").iloc[0]
-                    path = anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
-                    gif_jobs.append((data, label, example, _submit(
-                        pool, _render_gif, example, path, f"{label}: {example['class']}", max_frames)))
-
-        def add_table(table, section):
-            paths = T.write_table(table, tables_dir)
-            written.extend(paths)
-            artifacts.append(Artifact("table", table.title, table.caption,
-                                      [_rel(p, out) for p in sorted(paths, key=_table_order)],
-                                      html=T.to_html(table), section=section))
-
-        def add_figure(paths, title, caption, section):
-            if not paths:
-                return
-            written.extend(paths)
-            artifacts.append(Artifact("figure", title, caption, [_rel(p, out) for p in paths],
-                                      section=section))
-
-        def draw(make, stem):
-            if not figures:
-                return None
-            fig = make()
-            if fig is None:
-                log.info("skipped %s: no data", stem)
-                return None
-            return F.save_figure(fig, figures_dir, stem)
-
+        example_jobs, gif_jobs = _submit_config_jobs(report, results, pool, animations, max_frames, several)
         confusion_rows = []
         with F.figure_style():
-            for data in datasets:
-                configs = results.configurations(data)
-                sfx = f"_{_slug(data)}" if several else ""
-                on = f" ({data})" if several else ""
-                section = f"Tables{on}"
-                add_table(T.table_43(summary, configs, data=data, several=several), section)
-                add_table(T.table_44(summary, configs, data=data, several=several), section)
-                add_table(T.table_a1(results.records, results.trials, configs, data=data,
-                                     several=several), section)
-                add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several),
-                          section)
-                confusion_rows.extend(_confusion_rows(results, configs, F))
-
-                section = f"Figures{on}"
-                add_figure(draw(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}"),
-                           f"Figure 4.7: confusion matrices{on}",
-                           "Row-normalised confusion matrices (rows: true class) of the NN "
-                           "classification per configuration; rows = model, columns = segmentation.",
-                           section)
-                add_figure(draw(lambda: F.class_distribution_figure(results, data),
-                                f"fig_4_2_class_distribution{sfx}"),
-                           f"Figure 4.2: class distribution{on}",
-                           "Timesteps per interaction class (first row) and per segment class "
-                           "(second row).", section)
-                add_figure(draw(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}"),
-                           f"Figure 3.2: zero-velocity segmentation{on}",
-                           "One DOF: position with the steps where |velocity| enters/exits the "
-                           "threshold band (top), velocity with the ±threshold band (bottom).",
-                           section)
-                add_figure(draw(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}"),
-                           f"Training curves{on}",
-                           "Train and validation loss per epoch, one panel per configuration and "
-                           "network role (mean over seeds, band = min..max).", section)
-                add_figure(draw(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}"),
-                           f"BIP conditioning time{on}",
-                           "Mean (filled) and p99 (hollow) BIP conditioning time against the number "
-                           "of BIP DOFs per configuration and classification, benchmark curves "
-                           "where present, and the 1/f real-time budgets.", section)
-
-        if confusion_rows:
-            frame = pd.concat(confusion_rows, ignore_index=True)
-            path = T.write_text(tables_dir / "confusion.csv", frame.to_csv(
-                index=False, lineterminator="\n", float_format="%.12g"))
-            written.append(path)
-            artifacts.append(Artifact("data", "Confusion matrices (data)",
-                                      "Row-normalised confusion matrices of Figure 4.7 as tidy "
-                                      "rows (data, variant, model, segmentation, true, pred, value).",
-                                      [_rel(path, out)], section="Data"))
-
-        for data, label, job in example_jobs:
-            on = f" ({data})" if several else ""
-            add_figure(job.result(), f"Examples: {label}{on}",
-                       "One test interaction per class: observed agent (blue), recorded (black) "
-                       "and generated (red, dashed) controlled agent; right hand x/y/z.",
-                       f"Example interactions{on}")
-        if gif_jobs:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(gif_jobs), desc="animations", unit="gif", leave=False,
-                       disable=None if progress is None else not progress)
-            with bar:
-                for data, label, example, job in gif_jobs:
-                    path = job.result()
-                    bar.update(1)
-                    written.append(path)
-                    on = f" ({data})" if several else ""
-                    artifacts.append(Artifact(
-                        "animation", f"Animation: {label}{on}",
-                        f"Test interaction '{example['name']}' ({example['class']}): observed agent "
-                        "(blue), recorded (grey) and generated (red, dashed) controlled agent in 3D.",
-                        [_rel(path, out)], section=f"Animations{on}"))
+            for data in results.datasets:
+                confusion_rows.extend(_add_dataset_sections(report, results, summary, thesis, data, several))
+        _add_confusion_data(report, confusion_rows)
+        _collect_config_jobs(report, example_jobs, gif_jobs, several, progress)
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
-
-    artifacts = _sorted_sections(artifacts)
-    n_done = int((results.records["status"] == "done").sum())
-    n_failed = int((results.records["status"] != "done").sum())
-    summary_lines = [f"{len(results.records)} cells ({n_done} done, {n_failed} failed) from "
-                     f"{results.records['sweep'].nunique()} sweep(s): "
-                     + ", ".join(sorted(results.records["sweep"].astype(str).unique())),
-                     "data set(s): " + ", ".join(datasets),
-                     "seeds per configuration: mean ± sample std where several; numbers rounded "
-                     "to 5 decimals; best per column in bold."]
-    written.extend(write_index(out, artifacts, title="ReGen benchmark report", summary=summary_lines))
-    log.info("report: %d files in %.1f s under %s", len(written), time.perf_counter() - t0, out)
+    written = report.written + write_index(report.out, _sorted_sections(report.artifacts),
+                                           title="ReGen benchmark report", summary=_summary_lines(results))
+    remove_stale_files(report.out, written)
+    log.info("report: %d files in %.1f s under %s", len(written), time.perf_counter() - t0, report.out)
     return written
 
 
@@ -288,7 +334,9 @@ def _parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("results", nargs="*", default=["results"], metavar="RESULTS_DIR",
                    help="results folder(s) holding cell records (default: results/)")
-    p.add_argument("--out", default="report", help="output folder (default: report/)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: sweeps/report/<results folder names>; the committed "
+                        "reference report: --out report)")
     p.add_argument("--no-animations", action="store_true", help="skip the GIFs (the slow part)")
     p.add_argument("--tables-only", action="store_true", help="write the tables and the index only")
     p.add_argument("--max-frames", type=int, default=40, help="frames per GIF at most (default 40)")
@@ -305,15 +353,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.max_frames < 2:
         print("regen-report: error: --max-frames must be at least 2", file=sys.stderr)
         return 2
+    out = Path(args.out) if args.out else default_out_dir(args.results)
     try:
-        paths = build_report(args.results, args.out, figures=not args.tables_only,
+        paths = build_report(args.results, out, figures=not args.tables_only,
                              animations=not args.no_animations, max_frames=args.max_frames,
                              jobs=args.jobs)
-    except (ReportError, RecordError) as exc:
+    except (ReportError, RecordError, OutDirError) as exc:
         print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2
     log.info("wrote %d files", len(paths))
-    print(Path(args.out) / "index.html")
+    print(out / "index.html")
     return 0
 
 

@@ -101,15 +101,18 @@ def _compute_into(spec, tmp: Path, job_dir: Path, compute: Callable) -> float:
 def execute_cell(spec, job_dir: Path, compute: Callable) -> float:
     """Run (or skip) one cell and publish its record under ``results/<sweep>/<cell>``; returns seconds."""
     out_dir = Path(spec.results) / spec.sweep_name / spec.cell
-    done = finished_seconds(out_dir)
+    force = bool(spec.extra.get("force", False))
+    done = None if force else finished_seconds(out_dir)
     if done is not None:
-        log.info("cell %s already done (%s); skipping", spec.cell, out_dir / "status.json")
+        log.info("cell %s already done (%s); skipping. To recompute: +force=true (recomputes the record, "
+                 "the stage cache still serves valid stages) or a new sweep_name=...", spec.cell,
+                 out_dir / "status.json")
         return done
     from filelock import FileLock
 
     cell_lock = FileLock(_ensure(Path(spec.sweeps) / "locks") / f"{spec.sweep_name}--{spec.cell}.lock")
     with cell_lock, cell_slot(Path(spec.sweeps) / "slots", spec.extra["max_parallel_cells"]):
-        done = finished_seconds(out_dir)  # another process may have finished it while we waited
+        done = None if force else finished_seconds(out_dir)  # another process may have finished it meanwhile
         if done is not None:
             log.info("cell %s was finished by another process; skipping", spec.cell)
             return done

@@ -12,9 +12,19 @@ from pathlib import Path
 
 from hydra.experimental.callback import Callback
 
-__all__ = ["SweepSummary", "summarise_sweep"]
+__all__ = ["SweepSummary", "summarise_sweep", "preview_notice"]
 
 log = logging.getLogger("regen_bench")
+
+
+def preview_notice(profile: dict) -> str | None:
+    """The warning a preview profile (``profile.preview: true``) prints first; None for the real protocol."""
+    if not profile.get("preview"):
+        return None
+    return (f"profile={profile.get('name')} is a smoke-grade preview ({profile.get('epochs')} epochs, "
+            f"{profile.get('n_trials')} trials x {profile.get('n_folds')} folds, {profile.get('refit_seeds')} "
+            "refit seed(s)), not the thesis protocol; its numbers only show that the pipeline runs. "
+            "The real thing: python -m regen_bench +sweep=ablation profile=thesis")
 
 
 def summarise_sweep(sweep_dir: str | Path) -> str:
@@ -42,6 +52,13 @@ def summarise_sweep(sweep_dir: str | Path) -> str:
 
 class SweepSummary(Callback):
     """Log :func:`summarise_sweep` of this sweep's results at the end of a multirun."""
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        from omegaconf import OmegaConf
+
+        notice = preview_notice(OmegaConf.to_container(config.profile, resolve=True))
+        if notice:
+            log.warning(notice)
 
     def on_multirun_end(self, config, **kwargs) -> None:
         try:

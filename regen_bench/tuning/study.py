@@ -99,10 +99,11 @@ def _claim(study: optuna.Study, n_trials: int):
             continue
         trial = study.ask()
         idx = free[0]
-        trial.set_user_attr("trial_index", idx)
+        # who runs it first, then the index: a worker killed in between leaves a trial a peer can judge
         trial.set_user_attr("host", socket.gethostname())
         trial.set_user_attr("pid", os.getpid())
         trial.set_user_attr("heartbeat", time.time())
+        trial.set_user_attr("trial_index", idx)
         # a lower-numbered trial with the same index wins; wait until lower ones are tagged
         deadline = time.time() + 10.0
         while True:
