@@ -15,28 +15,17 @@ from pathlib import Path
 
 from regen_bench.cell import compute_cell, load_prepared
 from regen_bench.stages import CellSpec
+from regen_bench.validation import resolve_config, validate_config
 
-__all__ = ["spec_from_config", "run_cell", "compute_cell", "load_prepared"]
+__all__ = ["spec_from_config", "run_cell", "compute_cell", "load_prepared", "CellFailedError"]
 
 log = logging.getLogger("regen_bench")
 
 
 def spec_from_config(cfg) -> CellSpec:
-    """DictConfig -> CellSpec (validates the values a cell reads)."""
-    from omegaconf import OmegaConf
-
-    c = OmegaConf.to_container(cfg, resolve=True)
+    """DictConfig -> CellSpec; every value a cell reads is checked first (:mod:`regen_bench.validation`)."""
+    c = validate_config(resolve_config(cfg))
     prof, seg, model = c["profile"], c["segmentation"], c["model"]
-    if model["kind"] not in ("mtl_rwae", "rwae_cl", "cl"):
-        raise ValueError(f"model.kind must be mtl_rwae, rwae_cl or cl; got {model['kind']!r} "
-                         f"(in conf/model/{model.get('name')}.yaml)")
-    if seg["setting"] not in ("seg", "segw", "noseg"):
-        raise ValueError(f"segmentation.setting must be seg, segw or noseg; got {seg['setting']!r}")
-    for k in ("epochs", "n_trials", "n_folds", "refit_seeds", "batch_size"):
-        if int(prof[k]) < 1:
-            raise ValueError(f"profile.{k} must be >= 1, got {prof[k]}")
-    if int(prof["n_folds"]) < 2:
-        raise ValueError(f"profile.n_folds must be >= 2 for cross-validation, got {prof['n_folds']}")
     return CellSpec(
         data=c["data"], setting=seg["setting"], zcv_threshold=seg.get("zcv_threshold"),
         segment_source=seg.get("segment_source", "auto"), model_name=model["name"],
@@ -54,17 +43,37 @@ def spec_from_config(cfg) -> CellSpec:
                "profile_name": prof["name"], "force": bool(c.get("force", False))})
 
 
-def _job_dir(spec: CellSpec) -> Path:
-    try:
-        from hydra.core.hydra_config import HydraConfig
+class CellFailedError(RuntimeError):
+    """A single-cell run whose cell failed (its record says why); the process exits non-zero."""
 
+
+def _job_dir(spec: CellSpec) -> Path:
+    """Hydra's output folder of this job; outside a Hydra run, ``sweeps/<sweep>/runs/<cell>``."""
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
         return Path(HydraConfig.get().runtime.output_dir)
-    except Exception:
+    except ValueError:  # HydraConfig was not set: called from Python, not through @hydra.main
         return Path(spec.sweeps) / spec.sweep_name / "runs" / spec.cell
 
 
+def _in_multirun() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    try:
+        return HydraConfig.get().mode == RunMode.MULTIRUN
+    except ValueError:
+        return False
+
+
 def run_cell(cfg) -> float | None:
-    """Hydra job body: run (or skip) one cell and write its record; returns the cell's seconds."""
+    """Hydra job body: run (or skip) one cell and write its record; returns the cell's seconds.
+
+    A failed cell raises :class:`CellFailedError` in a single run (non-zero exit); in a sweep
+    it returns, so every cell runs, and the sweep summary exits non-zero afterwards
+    (:class:`~regen_bench.tracking.summary.SweepSummary`).
+    """
     from regen_bench.nets import limit_threads
     from regen_bench.tracking.runner import execute_cell
     from regen_bench.tracking.summary import preview_notice
@@ -75,4 +84,8 @@ def run_cell(cfg) -> float | None:
     if notice:
         log.warning(notice)
     limit_threads(spec.extra["torch_threads"])
-    return execute_cell(spec, _job_dir(spec), compute_cell)
+    status = execute_cell(spec, _job_dir(spec), compute_cell)
+    if status["status"] != "done" and not _in_multirun():
+        raise CellFailedError(f"cell {spec.cell} failed: {status['reason']} "
+                              f"(record: {Path(spec.results) / spec.sweep_name / spec.cell})")
+    return float(status["seconds"])

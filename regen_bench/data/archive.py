@@ -15,9 +15,13 @@ Keys (R recordings, N frames in all, D DOFs, K labels, S segments, M segment cla
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
+
+from regen_bench.cache.io import atomic_write
 
 from .errors import DataError
 from .types import MISSING_FIRST, MISSING_LAST, InteractionDataset, Recording, Segment
@@ -65,13 +69,41 @@ def write_archive(ds: InteractionDataset, path) -> Path:
             segment_cyclic=np.array(ds.segment_cyclic or [False] * len(ds.segment_names), dtype=bool),
         )
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    return path
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+
+#: what a damaged zip member raises while numpy reads it
+_CORRUPT = (zipfile.BadZipFile, zlib.error, EOFError, OSError)
+
+
+def _open(where: Path):
+    """``np.load`` of an npz file; a text file, a truncated or corrupt zip is one DataError."""
+    with open(where, "rb") as fh:
+        head = fh.read(4)
+    if head[:2] != b"PK":
+        raise DataError(f"{where}: not an npz archive (expected a zip file as numpy.savez writes; "
+                        f"the file starts with {head!r})")
+    try:
+        return np.load(where, allow_pickle=False)
+    except (*_CORRUPT, ValueError) as e:
+        raise DataError(f"{where}: truncated or corrupt npz archive ({type(e).__name__}: {e})") from None
+
+
+def _read(z, key: str, where: Path) -> np.ndarray:
+    """One member of the archive; object arrays and damaged members are DataErrors naming the key."""
+    try:
+        return z[key]
+    except ValueError as e:
+        if "allow_pickle" in str(e):
+            raise DataError(f"{where}: key {key!r} is an object array, which needs pickle; expected a plain "
+                            "numeric or string array") from None
+        raise DataError(f"{where}: key {key!r} is truncated or corrupt ({e})") from None
+    except _CORRUPT as e:
+        raise DataError(f"{where}: key {key!r} is truncated or corrupt ({type(e).__name__}: {e})") from None
 
 
 def _get(z, key: str, where: Path, kinds: str, ndim: int | None):
-    a = z[key]
+    a = _read(z, key, where)
     if a.dtype.kind not in kinds:
         raise DataError(f"{where}: key {key!r} has dtype {a.dtype}; expected kind {kinds!r}")
     if ndim is not None and a.ndim != ndim:
@@ -82,26 +114,17 @@ def _get(z, key: str, where: Path, kinds: str, ndim: int | None):
 def load_archive(path, interpolate_gaps: int = 0) -> InteractionDataset:
     """Load a pickle-free archive written by ``write_archive`` (or any tool following the format)."""
     where = require_file(path, "archive")
-    try:
-        z = np.load(where, allow_pickle=False)
-    except ValueError as e:
-        raise DataError(f"{where}: not a readable pickle-free .npz archive ({e})") from None
-    except OSError as e:
-        raise DataError(f"{where}: cannot read archive ({e})") from None
-    with z:
+    with _open(where) as z:
         missing = [k for k in _REQUIRED if k not in z.files]
         if missing:
             raise DataError(f"{where}: missing key(s) {missing}; found {sorted(z.files)}")
-        try:
-            frames = _get(z, "frames", where, "fiu", 2).astype(np.float64)
-            lengths = _get(z, "lengths", where, "iu", 1).astype(np.int64)
-            d_o = int(_get(z, "observed_dims", where, "iu", 0))
-            labels = _get(z, "labels", where, "iu", 1).astype(np.int64)
-            label_names = tuple(str(s) for s in _get(z, "label_names", where, "U", 1))
-            fps = float(_get(z, "fps", where, "fiu", 0))
-            opt = {k: z[k] for k in z.files if k not in _REQUIRED}
-        except ValueError as e:  # object arrays in a pickle-free load
-            raise DataError(f"{where}: holds object arrays, which need pickle; expected plain arrays ({e})") from None
+        frames = _get(z, "frames", where, "fiu", 2).astype(np.float64)
+        lengths = _get(z, "lengths", where, "iu", 1).astype(np.int64)
+        d_o = int(_get(z, "observed_dims", where, "iu", 0))
+        labels = _get(z, "labels", where, "iu", 1).astype(np.int64)
+        label_names = tuple(str(s) for s in _get(z, "label_names", where, "U", 1))
+        fps = float(_get(z, "fps", where, "fiu", 0))
+        opt = {k: _read(z, k, where) for k in z.files if k not in _REQUIRED}
     n, d = frames.shape
     r = lengths.size
     if lengths.sum() != n or (lengths < 0).any():

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 from regen_bench.tracking.cell_record import base_record, cell_axes
-from regen_bench.tracking.records import FORMAT_VERSION, write_json, write_status
+from regen_bench.tracking.records import FORMAT_VERSION, read_status, write_json, write_status
 
 __all__ = ["execute_cell", "cell_slot", "finished_seconds", "publish_record"]
 
@@ -98,8 +98,11 @@ def _compute_into(spec, tmp: Path, job_dir: Path, compute: Callable) -> float:
     return seconds
 
 
-def execute_cell(spec, job_dir: Path, compute: Callable) -> float:
-    """Run (or skip) one cell and publish its record under ``results/<sweep>/<cell>``; returns seconds."""
+def execute_cell(spec, job_dir: Path, compute: Callable) -> dict:
+    """Run (or skip) one cell and publish its record under ``results/<sweep>/<cell>``.
+
+    Returns the cell's status (``status.json``: ``status`` done or failed, ``reason``, ``seconds``...).
+    """
     out_dir = Path(spec.results) / spec.sweep_name / spec.cell
     force = bool(spec.extra.get("force", False))
     done = None if force else finished_seconds(out_dir)
@@ -107,7 +110,7 @@ def execute_cell(spec, job_dir: Path, compute: Callable) -> float:
         log.info("cell %s already done (%s); skipping. To recompute: +force=true (recomputes the record, "
                  "the stage cache still serves valid stages) or a new sweep_name=...", spec.cell,
                  out_dir / "status.json")
-        return done
+        return read_status(out_dir)
     from filelock import FileLock
 
     cell_lock = FileLock(_ensure(Path(spec.sweeps) / "locks") / f"{spec.sweep_name}--{spec.cell}.lock")
@@ -115,12 +118,12 @@ def execute_cell(spec, job_dir: Path, compute: Callable) -> float:
         done = None if force else finished_seconds(out_dir)  # another process may have finished it meanwhile
         if done is not None:
             log.info("cell %s was finished by another process; skipping", spec.cell)
-            return done
+            return read_status(out_dir)
         # a run killed mid-cell left its temporary record folder: nobody else owns it now
         for stale in out_dir.parent.glob(f".tmp-{spec.cell}-*"):
             log.info("removing %s left by an interrupted run", stale)
             shutil.rmtree(stale, ignore_errors=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{spec.cell}-", dir=_ensure(out_dir.parent)))
-        seconds = _compute_into(spec, tmp, job_dir, compute)
+        _compute_into(spec, tmp, job_dir, compute)
         publish_record(tmp, out_dir)
-    return seconds
+    return read_status(out_dir)

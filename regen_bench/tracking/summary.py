@@ -1,18 +1,21 @@
 """End-of-sweep summary: one line per cell (status, time, stages reused, compute saved).
 
 Wired as a Hydra callback (``hydra.callbacks.summary`` in ``conf/config.yaml``),
-so it runs once after a multirun, whatever the launcher.
+so it runs once after a multirun, whatever the launcher. A sweep runs every
+cell; when a cell of this sweep failed, the summary names it and its reason,
+and the process exits with status 1.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import time
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
 
-__all__ = ["SweepSummary", "summarise_sweep", "preview_notice"]
+__all__ = ["SweepSummary", "summarise_sweep", "failed_cells", "preview_notice"]
 
 log = logging.getLogger("regen_bench")
 
@@ -50,19 +53,41 @@ def summarise_sweep(sweep_dir: str | Path) -> str:
     return f"{table}\nstage compute: {computed:.1f} s computed, {saved:.1f} s reused ({share:.0f} % saved)"
 
 
+def failed_cells(sweep_dir: str | Path, since: float | None = None) -> dict[str, str]:
+    """``{cell: reason}`` of the failed cells under ``sweep_dir`` (finished at or after ``since``)."""
+    out = {}
+    for status_path in sorted(Path(sweep_dir).glob("*/status.json")):
+        st = json.loads(status_path.read_text())
+        finished = st.get("finished")
+        recent = since is None or (finished is not None and float(finished) >= since)
+        if st.get("status") != "done" and recent:
+            out[str(st.get("cell") or status_path.parent.name)] = str(st.get("reason") or "no reason recorded")
+    return out
+
+
 class SweepSummary(Callback):
-    """Log :func:`summarise_sweep` of this sweep's results at the end of a multirun."""
+    """Log :func:`summarise_sweep` at the end of a multirun; exit 1 when a cell of this sweep failed."""
+
+    def __init__(self) -> None:
+        self.started = time.time()
 
     def on_multirun_start(self, config, **kwargs) -> None:
         from omegaconf import OmegaConf
 
+        self.started = time.time()
         notice = preview_notice(OmegaConf.to_container(config.profile, resolve=True))
         if notice:
             log.warning(notice)
 
     def on_multirun_end(self, config, **kwargs) -> None:
+        sweep_dir = Path(config.paths.results) / str(config.sweep_name)
         try:
-            sweep_dir = Path(config.paths.results) / str(config.sweep_name)
             log.info("sweep %s summary:\n%s", config.sweep_name, summarise_sweep(sweep_dir))
-        except Exception as exc:  # a summary must never fail a finished sweep
+        except (OSError, ValueError, KeyError) as exc:  # a summary must never hide the sweep's outcome
             log.warning("could not summarise the sweep: %s", exc)
+        failed = failed_cells(sweep_dir, since=self.started)
+        if failed:
+            log.error("sweep %s: %d cell(s) failed:\n%s", config.sweep_name, len(failed),
+                      "\n".join(f"  {cell}: {reason}" for cell, reason in failed.items()))
+            # Hydra turns a callback's exceptions into warnings; SystemExit is how a sweep reports failure
+            raise SystemExit(1)
