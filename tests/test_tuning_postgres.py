@@ -15,14 +15,14 @@ from pathlib import Path
 import pytest
 
 WORKER = textwrap.dedent("""
-    import sys, time
+    import os, sys, time
     from regen_bench.tuning import open_storage, parse_space, run_study
     url, log = sys.argv[1], sys.argv[2]
     space = parse_space({"lr": {"low": 1e-4, "high": 1e-1, "log": True}})
     def objective(params, idx):
         time.sleep(0.3)
         with open(log, "a") as fh:
-            fh.write(f"{idx}\\n")
+            fh.write(f"{idx} {os.getpid()}\\n")
         return {"value": params["lr"], "folds": [params["lr"]]}
     run_study(open_storage(url, None), "cell", space, 8, seed=0, objective=objective)
 """)
@@ -77,8 +77,11 @@ def test_two_workers_share_a_study_without_lost_or_duplicated_trials(pg_url, tmp
     log = tmp_path / "calls.log"
     procs = [subprocess.Popen([sys.executable, str(script), pg_url, str(log)]) for _ in range(2)]
     assert [p.wait(timeout=120) for p in procs] == [0, 0]
-    calls = sorted(int(x) for x in log.read_text().split())
+    lines = [line.split() for line in log.read_text().splitlines()]
+    calls = sorted(int(idx) for idx, _ in lines)
     assert calls == list(range(8)), "every trial index ran exactly once across both workers"
+    workers = {int(pid) for _, pid in lines}
+    assert workers == {p.pid for p in procs}, "both workers ran trials"
     study = optuna.load_study(study_name=name, storage=storage)
     done = completed_trials(study)
     assert sorted(done) == list(range(8))

@@ -8,6 +8,14 @@ yields if a lower-numbered trial claimed the same index (so two workers never
 run the same index). A trial left RUNNING by a killed worker on this host
 (its pid is gone) or with a stale heartbeat is marked FAIL and its index is
 run again, once. Rerunning a finished study adds nothing.
+
+A running trial's ``heartbeat`` attribute is refreshed every
+``heartbeat_interval`` seconds from a background thread while its objective
+runs (Optuna's own RDB heartbeat only works with ``study.optimize``, not with
+ask/tell, and not with the journal storage), so a peer on another host reaps
+a trial only when no heartbeat came for ``grace_period`` seconds. A worker
+whose trial was reaped anyway (e.g. a network partition) drops its result and
+goes on instead of crashing.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import threading
 import time
 from pathlib import Path
 from typing import Callable
@@ -29,7 +38,8 @@ __all__ = ["open_storage", "run_study", "completed_trials", "TrialOutcome"]
 log = logging.getLogger(__name__)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
-HEARTBEAT_STALE_S = 1800.0
+HEARTBEAT_STALE_S = 1800.0     # grace period: a trial without a heartbeat this long on another host is dead
+HEARTBEAT_INTERVAL_S = 60.0    # a running trial refreshes its heartbeat this often
 
 
 class TrialOutcome(dict):
@@ -47,7 +57,7 @@ def open_storage(storage: str | None, default_path: str | os.PathLike):
     return JournalStorage(JournalFileBackend(str(path)))
 
 
-def _alive(attrs: dict) -> bool:
+def _alive(attrs: dict, grace: float = HEARTBEAT_STALE_S) -> bool:
     if attrs.get("host") == socket.gethostname():
         pid = attrs.get("pid")
         if pid is None:
@@ -58,7 +68,7 @@ def _alive(attrs: dict) -> bool:
             return False
         except PermissionError:
             return True
-    return time.time() - float(attrs.get("heartbeat", time.time())) < HEARTBEAT_STALE_S
+    return time.time() - float(attrs.get("heartbeat", time.time())) < grace
 
 
 def completed_trials(study: optuna.Study) -> dict[int, optuna.trial.FrozenTrial]:
@@ -73,9 +83,9 @@ def completed_trials(study: optuna.Study) -> dict[int, optuna.trial.FrozenTrial]
     return out
 
 
-def _reap_dead(study: optuna.Study) -> None:
+def _reap_dead(study: optuna.Study, grace: float = HEARTBEAT_STALE_S) -> None:
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        if not _alive(t.user_attrs):
+        if not _alive(t.user_attrs, grace):
             log.info("trial %d (index %s) was left running by a dead worker; marking it failed",
                      t.number, t.user_attrs.get("trial_index"))
             try:
@@ -84,10 +94,10 @@ def _reap_dead(study: optuna.Study) -> None:
                 log.debug("could not reap trial %d: %s", t.number, exc)
 
 
-def _claim(study: optuna.Study, n_trials: int):
+def _claim(study: optuna.Study, n_trials: int, grace: float = HEARTBEAT_STALE_S):
     """Ask for a trial and bind it to the lowest free index; None when all are done."""
     while True:
-        _reap_dead(study)
+        _reap_dead(study, grace)
         trials = study.get_trials(deepcopy=False)
         done = set(completed_trials(study))
         running = {t.user_attrs.get("trial_index") for t in trials if t.state == TrialState.RUNNING}
@@ -123,26 +133,67 @@ def _claim(study: optuna.Study, n_trials: int):
         return idx, trial
 
 
+class _Heartbeat:
+    """Refresh a running trial's ``heartbeat`` user attribute every ``interval`` s (context manager)."""
+
+    def __init__(self, study: optuna.Study, trial, interval: float | None):
+        self.storage, self.trial_id, self.interval = study._storage, trial._trial_id, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name=f"heartbeat-{trial.number}", daemon=True)
+
+    def _beat(self) -> None:
+        while not self._stop.wait(self.interval):
+            try:
+                self.storage.set_trial_user_attr(self.trial_id, "heartbeat", time.time())
+            except optuna.exceptions.UpdateFinishedTrialError:
+                log.warning("trial id %d was finished by a peer while it ran; heartbeat stopped", self.trial_id)
+                return
+            except Exception as exc:  # a storage hiccup: the next beat retries
+                log.warning("trial id %d: heartbeat not recorded (%s)", self.trial_id, exc)
+
+    def __enter__(self) -> "_Heartbeat":
+        if self.interval:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+
+def _reaped(study: optuna.Study, trial) -> bool:
+    return study._storage.get_trial(trial._trial_id).state != TrialState.RUNNING
+
+
 def run_study(storage, study_name: str, space: tuple[Domain, ...], n_trials: int, seed: int,
-              objective: Callable[[dict, int], TrialOutcome], direction: str = "minimize") -> optuna.Study:
+              objective: Callable[[dict, int], TrialOutcome], direction: str = "minimize",
+              heartbeat_interval: float | None = HEARTBEAT_INTERVAL_S,
+              grace_period: float = HEARTBEAT_STALE_S) -> optuna.Study:
     """Run the missing trials ``0..n_trials-1`` of ``study_name`` and return the study.
 
     objective(params, trial_index) -> TrialOutcome(value=..., folds=[...], reason="").
     A failed outcome (value None) is recorded as a FAIL trial with its reason
-    and is not rerun.
+    and is not rerun. ``heartbeat_interval`` (None: off) and ``grace_period``
+    in seconds: see the module docstring.
     """
     study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
                                 load_if_exists=True)
     dists = to_distributions(space)
     while True:
-        claimed = _claim(study, n_trials)
+        claimed = _claim(study, n_trials, grace_period)
         if claimed is None:
             break
         idx, trial = claimed
         params = sample_params(space, seed, idx)
         log.info("%s: trial %d/%d %s", study_name, idx + 1, n_trials,
                  ", ".join(f"{k}={v:.4g}" for k, v in params.items()))
-        outcome = objective(params, idx)
+        with _Heartbeat(study, trial, heartbeat_interval):
+            outcome = objective(params, idx)
+        if _reaped(study, trial):
+            log.warning("%s: trial %d (index %d) was failed by a peer that thought this worker dead; "
+                        "its result is dropped and the index runs again", study_name, trial.number, idx)
+            continue
         folds = [float(v) for v in outcome.get("folds", [])]
         for i, v in enumerate(folds):
             trial.set_user_attr(f"fold_{i}", v)
