@@ -77,7 +77,7 @@ def open_cell_storage(spec: CellSpec):
     root = Path(spec.sweeps) / "optuna"
     root.mkdir(parents=True, exist_ok=True)
     # an RDB schema created by two jobs at once races: create it under a machine-wide lock
-    with FileLock(root / "storage.lock"):
+    with FileLock(root / "storage.lock", fallback_to_soft=False):
         return open_storage(spec.storage, root / "journal.log")
 
 

@@ -4,7 +4,9 @@ The steps around a cell's compute: skip a finished record, hold the cell lock
 and one machine-wide slot, compute into a temporary folder next to the
 record, write ``status.json`` last and swap the folder into place. A cell that
 fails is recorded as failed (status + reason) instead of raising, so the rest
-of a sweep still runs.
+of a sweep still runs. The locks are ``flock`` locks (filelock with its
+soft-lock fallback off, as in the stage cache): the kernel releases them when
+their holder dies, so a crash never leaves a lock that blocks the next run.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Callable
 from regen_bench.tracking.cell_record import base_record, cell_axes
 from regen_bench.tracking.records import FORMAT_VERSION, read_status, write_json, write_status
 
-__all__ = ["execute_cell", "cell_slot", "finished_seconds", "publish_record"]
+__all__ = ["execute_cell", "cell_slot", "finished_seconds", "publish_record", "remove_leftovers"]
 
 log = logging.getLogger("regen_bench")
 
@@ -38,7 +40,7 @@ def cell_slot(root: Path, n_slots: int):
     host = socket.gethostname()
     while True:
         for i in range(max(1, n_slots)):
-            lock = FileLock(root / f"{host}-slot{i}.lock")
+            lock = FileLock(root / f"{host}-slot{i}.lock", fallback_to_soft=False)
             try:
                 lock.acquire(timeout=0)
             except Timeout:
@@ -69,6 +71,23 @@ def publish_record(tmp: Path, out_dir: Path) -> None:
         os.replace(out_dir, old)
         shutil.rmtree(old, ignore_errors=True)
     os.replace(tmp, out_dir)
+
+
+def remove_leftovers(out_dir: Path) -> list[Path]:
+    """Remove the ``.tmp-<cell>-*`` and ``.old-<cell>-*`` folders an interrupted run left beside ``out_dir``.
+
+    Call it holding the cell lock: then nobody else owns them. A ``.tmp-`` folder
+    is a record being written; an ``.old-`` one is a replaced record whose
+    removal (:func:`publish_record`) was interrupted.
+    """
+    stale = []
+    for prefix in (f".tmp-{out_dir.name}-", f".old-{out_dir.name}-"):
+        # the suffix (mkdtemp's random letters, a pid) has no '-': cell 'a-b' never takes 'a-b-c''s folders
+        stale += sorted(p for p in out_dir.parent.glob(prefix + "*") if "-" not in p.name[len(prefix):])
+    for path in stale:
+        log.info("removing %s left by an interrupted run", path)
+        shutil.rmtree(path, ignore_errors=True)
+    return stale
 
 
 def _ensure(p: Path) -> Path:
@@ -113,16 +132,14 @@ def execute_cell(spec, job_dir: Path, compute: Callable) -> dict:
         return read_status(out_dir)
     from filelock import FileLock
 
-    cell_lock = FileLock(_ensure(Path(spec.sweeps) / "locks") / f"{spec.sweep_name}--{spec.cell}.lock")
+    cell_lock = FileLock(_ensure(Path(spec.sweeps) / "locks") / f"{spec.sweep_name}--{spec.cell}.lock",
+                         fallback_to_soft=False)
     with cell_lock, cell_slot(Path(spec.sweeps) / "slots", spec.extra["max_parallel_cells"]):
         done = None if force else finished_seconds(out_dir)  # another process may have finished it meanwhile
         if done is not None:
             log.info("cell %s was finished by another process; skipping", spec.cell)
             return read_status(out_dir)
-        # a run killed mid-cell left its temporary record folder: nobody else owns it now
-        for stale in out_dir.parent.glob(f".tmp-{spec.cell}-*"):
-            log.info("removing %s left by an interrupted run", stale)
-            shutil.rmtree(stale, ignore_errors=True)
+        remove_leftovers(out_dir)
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{spec.cell}-", dir=_ensure(out_dir.parent)))
         _compute_into(spec, tmp, job_dir, compute)
         publish_record(tmp, out_dir)
