@@ -5,19 +5,13 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-import pytest
-
 from regen_bench.data import generate_synthetic
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
-
+from _shared import require_shared
 
 def shared_file(*parts: str) -> Path:
-    """A file under ../shared, or skip the test when it is absent."""
-    p = SHARED.joinpath(*parts)
-    if not p.is_file():
-        pytest.skip(f"shared data not available: ../shared/{'/'.join(parts)}")
-    return p
+    """A file under ../shared; absent: skip, or fail under CI=true (see ``_shared``)."""
+    return require_shared(*parts)
 
 
 @lru_cache(maxsize=4)

@@ -1,15 +1,19 @@
 """Every case of ../shared/reference/intprim/ reproduced within the README's tolerances."""
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from regen_bench.bip import golden
 
-REF = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "intprim"
+from _shared import SHARED, require_shared
 
-pytestmark = pytest.mark.skipif(not (REF / "outputs_small.npz").is_file(),
-                                reason="reference folder ../shared/reference/intprim not available")
+REF = SHARED / "reference" / "intprim"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def reference():
+    """Skip without ../shared/reference/intprim, or fail under CI=true (the filter's only independent check)."""
+    return require_shared("reference", "intprim", "outputs_small.npz")
 
 
 @pytest.fixture(scope="module")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ def test_key_format_is_stage_prefixed_hex():
     key = _key()
     stage, digest = key.split("-", 1)
     assert stage == "rwae"
-    assert len(digest) == 20 and int(digest, 16) >= 0
+    assert re.fullmatch(r"[0-9a-f]{20}", digest), digest
     assert _key() == key  # deterministic
 
 

@@ -1,5 +1,6 @@
 """Every YAML under conf/ composes; a new configuration is one file."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -7,6 +8,7 @@ from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
 
 from regen_bench.app import spec_from_config
+from regen_bench.validation import ConfigError
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 GROUPS = ["data", "segmentation", "model", "bip", "gating", "tuning", "profile"]
@@ -21,13 +23,29 @@ def _options(group):
     return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
 
 
+def _own_values(group, option) -> dict:
+    """The keys an option's YAML sets itself (its defaults list aside), as composed alone."""
+    own = OmegaConf.to_container(OmegaConf.load(CONF / group / f"{option}.yaml")) or {}
+    own.pop("defaults", None)
+    return own
+
+
 @pytest.mark.parametrize("group,option", [(g, o) for g in GROUPS for o in _options(g)])
 def test_every_option_composes(group, option):
     cfg = _compose([f"{group}={option}"])
-    assert cfg[group] is not None
-    if group not in ("data",):  # data configs with ??? paths need the user's value
+    composed = OmegaConf.to_container(cfg[group], resolve=False)
+    for key, value in _own_values(group, option).items():
+        assert composed[key] == value, (group, option, key)
+    if group == "data" and option in ("archive", "buetepage"):  # ??? paths need the user's value
+        with pytest.raises(ConfigError, match=r"data\.(path|root): no value given"):
+            spec_from_config(_strip_hydra(cfg))
+    elif group == "data" and "path" in cfg.data and not Path(str(cfg.data.path)).is_file():
+        with pytest.raises(ConfigError, match=r"data\.path: expected an existing file"):
+            spec_from_config(_strip_hydra(cfg))  # ../shared/ absent here: named, not a crash later
+    else:
         spec = spec_from_config(_strip_hydra(cfg))
-        assert spec.cell
+        assert spec.cell == f"{cfg.model.name}-{cfg.segmentation.name}"
+        assert spec.extra["config"][group] == OmegaConf.to_container(cfg[group], resolve=True)
 
 
 def _strip_hydra(cfg):
@@ -87,4 +105,33 @@ def test_bad_values_name_the_setting():
 @pytest.mark.parametrize("launcher", sorted(p.stem for p in (CONF / "hydra" / "launcher").glob("*.yaml")))
 def test_every_launcher_composes(launcher):
     cfg = _compose(["+sweep=ablation", f"hydra/launcher={launcher}"])
-    assert "_target_" in cfg.hydra.launcher
+    own = _own_values("hydra/launcher", launcher)
+    for key, value in own.items():
+        if "${" not in str(value):
+            assert cfg.hydra.launcher[key] == value, (launcher, key)
+
+
+def test_the_slurm_launcher_instantiates_with_parameters_submitit_accepts(tmp_path, monkeypatch):
+    import submitit
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.utils import instantiate
+    from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher
+
+    cfg = _compose(["+sweep=ablation", "hydra/launcher=slurm_cells", f"paths.sweeps={tmp_path}"])
+    HydraConfig.instance().set_config(cfg)
+    launcher = instantiate(cfg.hydra.launcher)
+    assert isinstance(launcher, SlurmLauncher)
+    assert launcher.params["submitit_folder"] == f"{tmp_path}/synthetic-quick/submitit/%j"
+    # submitit's Slurm executor checks every parameter name and unit (srun faked: no cluster here)
+    (tmp_path / "bin").mkdir()
+    (tmp_path / "bin" / "srun").write_text("#!/bin/sh\nexit 0\n")
+    (tmp_path / "bin" / "srun").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}:{os.environ['PATH']}")
+    executor = submitit.AutoExecutor(cluster="slurm", folder=str(tmp_path / "submitit"))
+    generic = set(OmegaConf.structured(BaseQueueConf).keys())
+    executor.update_parameters(**{k if k in generic else f"slurm_{k}": v for k, v in launcher.params.items()
+                                  if k not in ("submitit_folder", "max_num_timeout")})
+    params = executor._executor.parameters
+    assert (params["time"], params["cpus_per_task"], params["mem"], params["array_parallelism"]) == \
+        (720, 2, "8GB", 9)

@@ -1,5 +1,3 @@
-import time
-
 import numpy as np
 
 from regen_bench.data import (INTERACTION_NAMES, SEGMENT_NAMES, dof_names, generate_synthetic, joint_names,
@@ -22,13 +20,12 @@ def test_default_set_shapes_and_balance():
         assert r.group is not None
 
 
-def test_generation_is_fast_and_deterministic():
-    t0 = time.perf_counter()
+def test_generation_is_deterministic():  # its speed: python -m regen_bench.bench datagen
     a = generate_synthetic(seed=3, n_recordings=192)
-    assert time.perf_counter() - t0 < 5.0
     b = generate_synthetic(seed=3, n_recordings=16)
     assert a.recordings[5].observed.tobytes() == b.recordings[5].observed.tobytes()
-    assert a.recordings[:16] and a.fingerprint() != synthetic().fingerprint()
+    assert [r.observed.tobytes() for r in a.recordings[:16]] == [r.observed.tobytes() for r in b.recordings]
+    assert a.fingerprint() != synthetic().fingerprint()
     assert generate_synthetic(seed=3, n_recordings=16).fingerprint() == b.fingerprint()
 
 

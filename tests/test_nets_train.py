@@ -181,9 +181,11 @@ def test_bad_inputs_raise_value_errors():
 
 
 def test_limit_threads_returns_previous():
-    prev = limit_threads(1)
+    torch.set_num_threads(2)
+    assert limit_threads(1) == 2
     assert torch.get_num_threads() == 1
-    limit_threads(prev)
+    assert limit_threads(3) == 1
+    assert torch.get_num_threads() == 3
     torch.set_num_threads(1)
 
 
@@ -211,10 +213,14 @@ def test_with_real_synthetic_generator_if_available():
     assert res.best_val_loss < first_val
 
 
-def test_progress_bar_and_history_terms():
+def test_progress_bar_and_history_terms(capsys):
     data = make_toy_set(np.random.default_rng(8), 8, 6, 5, 3)
+    train_rwae(data, None, NetParams(latent_dim=3, hidden=8), TrainConfig(epochs=2, batch_size=4, progress=False))
+    assert "toy-bar" not in capsys.readouterr().err
     res = train_rwae(data, None, NetParams(latent_dim=3, hidden=8),
-                     TrainConfig(epochs=2, batch_size=4, progress=True, desc="t"))
+                     TrainConfig(epochs=2, batch_size=4, progress=True, desc="toy-bar"))
+    bar = capsys.readouterr().err
+    assert "toy-bar" in bar and "loss=" in bar and "/2 " in bar, bar
     assert [h["split"] for h in res.history] == ["train", "train"]
     assert all(math.isnan(h["cel"]) and math.isfinite(h["mmd"]) for h in res.history)
     assert res.seconds > 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import time
 
 import numpy as np
 import pandas as pd
@@ -25,10 +24,8 @@ FIGURES = ("fig_4_7_confusion", "fig_4_2_class_distribution", "fig_3_2_zcv", "fi
 def report(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
     write_fake_sweep(root / "results")
-    t0 = time.perf_counter()
     assert main([str(root / "results"), "--out", str(root / "report"), "--max-frames", "6"]) == 0
-    seconds = time.perf_counter() - t0
-    return root, root / "report", seconds
+    return root, root / "report", None  # its speed: python -m regen_bench.bench report
 
 
 def test_every_table_and_figure_exists_and_is_nonempty(report):
@@ -144,11 +141,6 @@ def test_gifs_are_small_animations(report):
     with Image.open(out / "animations" / "mtl_rwae_seg.gif") as gif:
         assert 2 <= gif.n_frames <= 6
     assert all(p.stat().st_size < 300_000 for p in (out / "animations").iterdir())
-
-
-def test_report_is_fast(report):
-    _, _, seconds = report
-    assert seconds < 60  # shared CI cores; about 10-20 s on an idle 2-core machine
 
 
 def test_thesis_values_are_as_printed():
