@@ -43,7 +43,8 @@ def test_index_links_every_file(report):
     md = (out / "index.md").read_text()
     links = set(re.findall(r"\]\(([^)]+)\)", md))
     assert all((out / link).is_file() for link in links)
-    files = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} - {"index.md", "index.html"}
+    files = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} - {"index.md", "index.html",
+                                                                                   ".regen-report"}
     assert files <= links, files - links
     html = (out / "index.html").read_text()
     # every image is shown: embedded (base64) up to the size budget, linked after it

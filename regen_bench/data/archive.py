@@ -111,6 +111,30 @@ def _get(z, key: str, where: Path, kinds: str, ndim: int | None):
     return a
 
 
+def _segments(opt: dict, r: int, where: Path) -> tuple[tuple[str, ...], list[list[Segment]]]:
+    """(segment names, per-recording segments) from the optional ``segments*`` keys."""
+    seg_names = tuple(str(s) for s in opt.get("segment_names", ()))
+    per_rec: list[list[Segment]] = [[] for _ in range(r)]
+    if "segments" in opt:
+        seg = opt["segments"].astype(np.int64).reshape(-1, 3) if opt["segments"].size else np.zeros((0, 3), np.int64)
+        s_n = seg.shape[0]
+        s_lab = opt.get("segment_labels")
+        if s_lab is None or s_lab.shape != (s_n,):
+            raise DataError(f"{where}: segment_labels must have shape ({s_n},) to match segments")
+        comp = opt.get("segment_complete", np.ones(s_n, dtype=bool))
+        miss = opt.get("segment_missing", np.where(comp, 0, 0))
+        if comp.shape != (s_n,) or miss.shape != (s_n,):
+            raise DataError(f"{where}: segment_complete/segment_missing must have shape ({s_n},)")
+        for (ri, a, b), lab, c, m in zip(seg.tolist(), s_lab.tolist(), comp.tolist(), miss.tolist()):
+            if not 0 <= ri < r:
+                raise DataError(f"{where}: segment refers to recording {ri}; expected 0..{r - 1}")
+            if int(m) not in _MISSING_NAME:
+                raise DataError(f"{where}: segment_missing value {m}; expected 0, 1 or 2")
+            per_rec[ri].append(Segment(start=int(a), stop=int(b), label=int(lab),
+                                       complete=bool(c) and int(m) == 0, missing=_MISSING_NAME[int(m)]))
+    return seg_names, per_rec
+
+
 def load_archive(path, interpolate_gaps: int = 0) -> InteractionDataset:
     """Load a pickle-free archive written by ``write_archive`` (or any tool following the format)."""
     where = require_file(path, "archive")
@@ -152,25 +176,7 @@ def load_archive(path, interpolate_gaps: int = 0) -> InteractionDataset:
         unknown = set(split.tolist()) - {"train", "test", ""}
         if unknown:
             raise DataError(f"{where}: split values {sorted(unknown)}; expected 'train', 'test' or ''")
-    seg_names = tuple(str(s) for s in opt.get("segment_names", ()))
-    per_rec: list[list[Segment]] = [[] for _ in range(r)]
-    if "segments" in opt:
-        seg = opt["segments"].astype(np.int64).reshape(-1, 3) if opt["segments"].size else np.zeros((0, 3), np.int64)
-        s_n = seg.shape[0]
-        s_lab = opt.get("segment_labels")
-        if s_lab is None or s_lab.shape != (s_n,):
-            raise DataError(f"{where}: segment_labels must have shape ({s_n},) to match segments")
-        comp = opt.get("segment_complete", np.ones(s_n, dtype=bool))
-        miss = opt.get("segment_missing", np.where(comp, 0, 0))
-        if comp.shape != (s_n,) or miss.shape != (s_n,):
-            raise DataError(f"{where}: segment_complete/segment_missing must have shape ({s_n},)")
-        for (ri, a, b), lab, c, m in zip(seg.tolist(), s_lab.tolist(), comp.tolist(), miss.tolist()):
-            if not 0 <= ri < r:
-                raise DataError(f"{where}: segment refers to recording {ri}; expected 0..{r - 1}")
-            if int(m) not in _MISSING_NAME:
-                raise DataError(f"{where}: segment_missing value {m}; expected 0, 1 or 2")
-            per_rec[ri].append(Segment(start=int(a), stop=int(b), label=int(lab),
-                                       complete=bool(c) and int(m) == 0, missing=_MISSING_NAME[int(m)]))
+    seg_names, per_rec = _segments(opt, r, where)
     seg_cyclic = tuple(bool(v) for v in opt.get("segment_cyclic", [False] * len(seg_names)))
     if len(seg_cyclic) != len(seg_names):
         raise DataError(f"{where}: segment_cyclic has {len(seg_cyclic)} entries for {len(seg_names)} segment_names")

@@ -21,9 +21,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
+from regen_bench.reporting.files import ReportError
+from regen_bench.reporting.files import read_bench as _read_bench
+from regen_bench.reporting.files import read_csv as _read_csv
+from regen_bench.reporting.files import read_examples as _read_examples
 from regen_bench.tracking.records import METRIC_COLUMNS, RecordError, read_json, read_status
 
 __all__ = ["ReportError", "Results", "load_results", "find_cell_dirs", "config_key_columns",
@@ -31,10 +34,6 @@ __all__ = ["ReportError", "Results", "load_results", "find_cell_dirs", "config_k
            "segmentation_label", "config_label"]
 
 log = logging.getLogger(__name__)
-
-
-class ReportError(ValueError):
-    """The results cannot be turned into a report; the message names the file."""
 
 
 #: Thesis row order; other names follow alphabetically.
@@ -138,20 +137,6 @@ def find_cell_dirs(root: str | Path) -> list[Path]:
                    if not any(part.startswith(".") for part in p.parent.relative_to(root).parts)})
 
 
-def _read_csv(path: Path, required: list[str] | None = None) -> pd.DataFrame:
-    try:
-        frame = pd.read_csv(path, keep_default_na=True)
-    except pd.errors.EmptyDataError:
-        return pd.DataFrame(columns=required or [])
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise ReportError(f"{path}: not a readable CSV ({exc})") from None
-    if required:
-        missing = [c for c in required if c not in frame.columns]
-        if missing:
-            raise ReportError(f"{path}: missing column(s) {missing}; found {list(frame.columns)}")
-    return frame
-
-
 def _parse_cell_name(name: str) -> dict[str, str]:
     """``"model=cl,segmentation=seg"`` (Hydra override_dirname) -> dict."""
     out = {}
@@ -193,33 +178,6 @@ def _class_names(record: dict) -> list[str] | None:
     return None
 
 
-def _read_examples(path: Path, cell_id: str) -> list[dict]:
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError) as exc:
-        raise ReportError(f"{path}: not a readable examples archive ({exc})") from None
-    if "names" not in arrays or "classes" not in arrays:
-        raise ReportError(f"{path}: missing key 'names' or 'classes'; found {sorted(arrays)}")
-    fps = float(arrays["fps"]) if "fps" in arrays else np.nan
-    common = {
-        "fps": fps,
-        "dof_names_observed": [str(s) for s in arrays.get("dof_names_observed", [])] or None,
-        "dof_names_controlled": [str(s) for s in arrays.get("dof_names_controlled", [])] or None,
-        "skeleton_edges": arrays.get("skeleton_edges"),
-    }
-    rows = []
-    for i, (name, cls) in enumerate(zip(arrays["names"], arrays["classes"])):
-        try:
-            rows.append(dict(cell_id=cell_id, index=i, name=str(name), **{"class": str(cls)},
-                             observed=arrays[f"observed_{i}"], recorded=arrays[f"recorded_{i}"],
-                             generated=arrays[f"generated_{i}"],
-                             labels=arrays.get(f"labels_{i}", np.array([], dtype=str)), **common))
-        except KeyError as exc:
-            raise ReportError(f"{path}: example {i} lacks array {exc.args[0]!r}") from None
-    return rows
-
-
 def _tag(frame: pd.DataFrame, info: dict) -> pd.DataFrame:
     frame = frame.copy()
     for key in ("cell_id", "sweep"):
@@ -240,16 +198,8 @@ def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True, sort=False)
 
 
-def load_results(dirs: list[str | Path] | str | Path) -> Results:
-    """Read every cell under ``dirs`` (results folders, one or several sweeps).
-
-    Raises :class:`ReportError` (a ``ValueError``) naming the folder or file
-    when a folder is missing or empty, a record is of another format version,
-    or a file is malformed.
-    """
-    if isinstance(dirs, (str, Path)):
-        dirs = [dirs]
-    dirs = [Path(d) for d in dirs]
+def _cell_dirs(dirs: list[Path]) -> list[tuple[Path, Path]]:
+    """``(results root, cell folder)`` of every cell under ``dirs``; ReportError for a missing/empty root."""
     if not dirs:
         raise ReportError("no results folder given")
     cells: list[tuple[Path, Path]] = []
@@ -263,74 +213,101 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
             raise ReportError(f"{root}: no cell records (no status.json below it); "
                               "run a sweep first or point regen-report at its results folder")
         cells.extend((root, c) for c in found)
+    return cells
 
+
+def _cell_info(root: Path, cell_dir: Path, multi_root: bool) -> dict:
+    """One row of ``Results.records`` from a cell's status.json and record.json."""
+    try:
+        status = read_status(cell_dir)
+    except RecordError as exc:
+        raise ReportError(str(exc)) from None
+    rel = cell_dir.relative_to(root).as_posix()
+    cell_id = f"{root.name}/{rel}" if multi_root else rel
+    if cell_id == ".":
+        cell_id = cell_dir.name
+    record_path = cell_dir / "record.json"
+    record = read_json(record_path) if record_path.exists() else {}
+    if not isinstance(record, dict):
+        raise ReportError(f"{record_path}: expected a JSON object")
+    parsed = _parse_cell_name(str(status.get("cell") or cell_dir.name))
+    sweep = str(status.get("sweep") or (cell_dir.parent.name if cell_dir != root else root.name))
+    return {
+        "cell_id": cell_id, "cell_dir": str(cell_dir), "sweep": sweep,
+        "cell": str(status.get("cell") or cell_dir.name),
+        "data": str(_axis(record, "data") or parsed.get("data") or "unknown"),
+        "model": str(_axis(record, "model") or parsed.get("model") or status.get("cell")),
+        "segmentation": str(_axis(record, "segmentation") or parsed.get("segmentation") or "-"),
+        "status": str(status["status"]), "reason": str(status.get("reason") or ""),
+        "seconds": float(status.get("seconds") or 0.0),
+        "target_fps": _target_fps(record), "class_names": _class_names(record),
+        "best_params": record.get("best_params"), "search_space": record.get("search_space"),
+        "record": record,
+    }
+
+
+#: per-cell CSV files read into Results (file, Results field, required columns)
+_CELL_FILES = (("trials.csv", "trials", ["role", "trial", "value"]),
+               ("confusion.csv", "confusion", ["true", "pred", "value"]),
+               ("history.csv", "history", ["role", "epoch", "split", "loss"]),
+               ("class_distribution.csv", "class_distribution", ["level", "class", "timesteps"]),
+               ("zcv_example.csv", "zcv", ["t", "position", "velocity", "threshold"]),
+               ("per_class.csv", "per_class", None))
+
+
+def _read_cell_files(cell_dir: Path, info: dict, buckets: dict) -> None:
+    """Append a done cell's metrics, tidy CSVs and examples to ``buckets`` (tagged with ``info``)."""
+    path = cell_dir / "metrics.csv"
+    if not path.exists():
+        raise ReportError(f"{path}: file is missing for a cell marked done")
+    frame = _read_csv(path, ["seed", "table", "classification", "metric", "value"])
+    frame["table"] = frame["table"].astype(str)
+    frame["value"] = pd.to_numeric(frame["value"], errors="coerce")
+    buckets["metrics"].append(_tag(frame, info).assign(source=str(path)))
+    # data/model/segmentation of the metrics rows win over the folder name
+    if "data" in frame.columns and frame["data"].notna().any() and info["data"] == "unknown":
+        info["data"] = str(frame["data"].dropna().iloc[0])
+    for name, bucket, required in _CELL_FILES:
+        path = cell_dir / name
+        if path.exists():
+            frame = _read_csv(path, required)
+            if "seed" not in frame.columns and name in ("confusion.csv", "history.csv"):
+                frame["seed"] = 0
+            buckets[bucket].append(_tag(frame, info))
+    path = cell_dir / "examples.npz"
+    if path.exists():
+        for row in _read_examples(path, info["cell_id"]):
+            row.update({k: info[k] for k in ("sweep", "data", "model", "segmentation")})
+            row["variant"] = ""
+            buckets["examples"].append(row)
+
+
+def load_results(dirs: list[str | Path] | str | Path) -> Results:
+    """Read every cell under ``dirs`` (results folders, one or several sweeps).
+
+    Raises :class:`ReportError` (a ``ValueError``) naming the folder or file
+    when a folder is missing or empty, a record is of another format version,
+    or a file is malformed.
+    """
+    if isinstance(dirs, (str, Path)):
+        dirs = [dirs]
+    dirs = [Path(d) for d in dirs]
+    cells = _cell_dirs(dirs)
     multi_root = len({r.resolve() for r in dirs}) > 1
-    infos, metrics, trials, confusion, history, dist, zcv, examples, per_class = ([] for _ in range(9))
+    infos = []
+    buckets: dict[str, list] = {name: [] for name in ("metrics", "examples", *(f for _, f, _ in _CELL_FILES))}
     for root, cell_dir in cells:
-        try:
-            status = read_status(cell_dir)
-        except RecordError as exc:
-            raise ReportError(str(exc)) from None
-        rel = cell_dir.relative_to(root).as_posix()
-        cell_id = f"{root.name}/{rel}" if multi_root else rel
-        if cell_id == ".":
-            cell_id = cell_dir.name
-        record_path = cell_dir / "record.json"
-        record = read_json(record_path) if record_path.exists() else {}
-        if not isinstance(record, dict):
-            raise ReportError(f"{record_path}: expected a JSON object")
-        parsed = _parse_cell_name(str(status.get("cell") or cell_dir.name))
-        sweep = str(status.get("sweep") or (cell_dir.parent.name if cell_dir != root else root.name))
-        info = {
-            "cell_id": cell_id, "cell_dir": str(cell_dir), "sweep": sweep,
-            "cell": str(status.get("cell") or cell_dir.name),
-            "data": str(_axis(record, "data") or parsed.get("data") or "unknown"),
-            "model": str(_axis(record, "model") or parsed.get("model") or status.get("cell")),
-            "segmentation": str(_axis(record, "segmentation") or parsed.get("segmentation") or "-"),
-            "status": str(status["status"]), "reason": str(status.get("reason") or ""),
-            "seconds": float(status.get("seconds") or 0.0),
-            "target_fps": _target_fps(record), "class_names": _class_names(record),
-            "best_params": record.get("best_params"), "search_space": record.get("search_space"),
-            "record": record,
-        }
+        info = _cell_info(root, cell_dir, multi_root)
         if info["status"] == "done":
-            path = cell_dir / "metrics.csv"
-            if not path.exists():
-                raise ReportError(f"{path}: file is missing for a cell marked done")
-            frame = _read_csv(path, ["seed", "table", "classification", "metric", "value"])
-            frame["table"] = frame["table"].astype(str)
-            frame["value"] = pd.to_numeric(frame["value"], errors="coerce")
-            metrics.append(_tag(frame, info).assign(source=str(path)))
-            # data/model/segmentation of the metrics rows win over the folder name
-            if "data" in frame.columns and frame["data"].notna().any() and info["data"] == "unknown":
-                info["data"] = str(frame["data"].dropna().iloc[0])
+            _read_cell_files(cell_dir, info, buckets)
         infos.append(info)
-        for name, bucket, required in (
-                ("trials.csv", trials, ["role", "trial", "value"]),
-                ("confusion.csv", confusion, ["true", "pred", "value"]),
-                ("history.csv", history, ["role", "epoch", "split", "loss"]),
-                ("class_distribution.csv", dist, ["level", "class", "timesteps"]),
-                ("zcv_example.csv", zcv, ["t", "position", "velocity", "threshold"]),
-                ("per_class.csv", per_class, None)):
-            path = cell_dir / name
-            if path.exists() and info["status"] == "done":
-                frame = _read_csv(path, required)
-                if "seed" not in frame.columns and name in ("confusion.csv", "history.csv"):
-                    frame["seed"] = 0
-                bucket.append(_tag(frame, info))
-        path = cell_dir / "examples.npz"
-        if path.exists() and info["status"] == "done":
-            for row in _read_examples(path, cell_id):
-                row.update({k: info[k] for k in ("sweep", "data", "model", "segmentation")})
-                row["variant"] = ""
-                examples.append(row)
 
     records = pd.DataFrame(infos)
     records["variant"] = ""
     known = sorted(set(records["data"]) - {"unknown"})
     if len(known) == 1:  # a failed cell without record.json belongs to the only data set
         records.loc[records["data"] == "unknown", "data"] = known[0]
-    metrics_frame = _concat(metrics, METRIC_COLUMNS + ["cell_id", "sweep", "variant", "source"])
+    metrics_frame = _concat(buckets["metrics"], METRIC_COLUMNS + ["cell_id", "sweep", "variant", "source"])
     records = _assign_variants(records, metrics_frame)
     variants = dict(zip(records["cell_id"], records["variant"]))
     # the axes of a cell come from its record; make every frame agree with it
@@ -345,21 +322,23 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
             frame[col] = frame["cell_id"].map(axes[col])
         return frame
 
-    bench = _read_bench(dirs)
-    status = records[["cell_id", "sweep", "cell", "status", "reason", "seconds"]].copy()
+    def tidy(name: str, columns: list[str]) -> pd.DataFrame:
+        return finish(_concat(buckets[name], columns))
+
+    examples = buckets["examples"]
     return Results(
         metrics=finish(metrics_frame),
-        status=status,
+        status=records[["cell_id", "sweep", "cell", "status", "reason", "seconds"]].copy(),
         records=records,
-        trials=finish(_concat(trials, ["cell_id", "role", "trial", "value"])),
-        confusion=finish(_concat(confusion, ["cell_id", "seed", "true", "pred", "value"])),
-        history=finish(_concat(history, ["cell_id", "seed", "role", "epoch", "split", "loss"])),
-        class_distribution=finish(_concat(dist, ["cell_id", "level", "class", "timesteps"])),
-        zcv=finish(_concat(zcv, ["cell_id", "t", "position", "velocity", "threshold", "event"])),
+        trials=tidy("trials", ["cell_id", "role", "trial", "value"]),
+        confusion=tidy("confusion", ["cell_id", "seed", "true", "pred", "value"]),
+        history=tidy("history", ["cell_id", "seed", "role", "epoch", "split", "loss"]),
+        class_distribution=tidy("class_distribution", ["cell_id", "level", "class", "timesteps"]),
+        zcv=tidy("zcv", ["cell_id", "t", "position", "velocity", "threshold", "event"]),
         examples=finish(pd.DataFrame(examples)) if examples else pd.DataFrame(
             columns=["cell_id", "index", "name", "class", "observed", "recorded", "generated"]),
-        per_class=finish(_concat(per_class, ["cell_id"])),
-        bench=bench,
+        per_class=tidy("per_class", ["cell_id"]),
+        bench=_read_bench(dirs),
     )
 
 
@@ -380,13 +359,3 @@ def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFra
     return records
 
 
-def _read_bench(dirs: list[Path]) -> pd.DataFrame:
-    frames = []
-    for root in dirs:
-        for path in sorted(root.rglob("bip*.csv")):
-            if path.parent.name != "bench":
-                continue
-            frame = _read_csv(path)
-            if not frame.empty:
-                frames.append(frame.assign(source=str(path)))
-    return _concat(frames, ["source"])
