@@ -1,11 +1,14 @@
 """Hydra-facing wiring of one grid cell: DictConfig -> CellSpec -> run and record.
 
-This is the only module besides ``__main__`` that sees a Hydra ``DictConfig``;
-it converts it to a :class:`~regen_bench.stages.CellSpec` of plain values and
-hands it to :func:`regen_bench.tracking.runner.execute_cell`, which runs
-:func:`regen_bench.cell.compute_cell` under the cell's locks and publishes the
-record. A cell that fails is recorded as failed (status + reason); finished
-cells are skipped on rerun.
+This is the only module besides ``__main__`` that sees a Hydra ``DictConfig``.
+:func:`spec_from_config` resolves it (a ``???`` value is an error naming its
+key), checks every value a cell reads (:mod:`regen_bench.validation`) and
+converts it to a :class:`~regen_bench.stages.CellSpec` of plain values;
+:func:`run_cell` hands that to :func:`regen_bench.tracking.runner.execute_cell`,
+which runs :func:`regen_bench.cell.compute_cell` under the cell's locks and
+publishes the record. A cell that fails is recorded as failed (status +
+reason) and the run exits non-zero (a sweep after all its cells); finished
+cells are skipped on rerun unless ``+force=true``.
 """
 
 from __future__ import annotations

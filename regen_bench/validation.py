@@ -23,6 +23,9 @@ Adding an option is one line in its group's list, e.g.::
 
 (``optional=True``: the key may be absent; ``nullable=True``: it may be
 ``null``). A new cross-key check is a small function appended the same way.
+A ``data`` key that is not a keyword of its loader (like ``target_fps``) must
+also be listed in :data:`regen_bench.cell.DATA_META_KEYS`, or the loader-option
+check reports it as unknown.
 """
 
 from __future__ import annotations

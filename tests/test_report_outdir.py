@@ -58,3 +58,17 @@ def test_a_foreign_non_empty_folder_is_refused_and_left_alone(tmp_path, capsys):
 def test_the_committed_report_folder_is_marked_as_owned():
     root = Path(__file__).resolve().parents[1]
     assert (root / "report" / MARKER).is_file(), "regen-report results/reference --out report would be refused"
+
+
+def test_one_results_folder_holds_both_the_reference_and_the_users_runs(tmp_path):
+    from regen_bench.reporting.collect import load_results
+
+    results = tmp_path / "results"
+    write_fake_sweep(results / "reference", sweep="synthetic-quick", data="synthetic", models=("cl",),
+                     segmentations=("seg",), failed=False, bench=False)
+    write_fake_sweep(results, sweep="synthetic-quick", data="synthetic", models=("cl",), segmentations=("seg",),
+                     failed=False, bench=False, seed=1)
+    records = load_results(results).records
+    assert sorted(records["cell_id"]) == ["reference/synthetic-quick/model=cl,segmentation=seg",
+                                          "synthetic-quick/model=cl,segmentation=seg"]
+    assert records["variant"].nunique() == 2, "the two runs of one configuration stay apart"
