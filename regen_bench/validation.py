@@ -25,7 +25,8 @@ Adding an option is one line in its group's list, e.g.::
 ``null``). A new cross-key check is a small function appended the same way.
 A ``data`` key that is not a keyword of its loader (like ``target_fps``) must
 also be listed in :data:`regen_bench.cell.DATA_META_KEYS`, or the loader-option
-check reports it as unknown.
+check reports it as unknown. ``tests/test_validation.py`` fails for any key of
+any YAML under ``conf/`` that has no check here.
 """
 
 from __future__ import annotations
@@ -232,7 +233,9 @@ CHECKS: dict[str, list] = {
     "data": [text("name"), one_of("loader", sorted(LOADERS)), number("target_fps", low=0, low_open=True),
              optional_list("observed_dofs"), optional_list("controlled_dofs"),
              number("interpolate_gaps", low=0, integer=True, optional=True), flag("allow_pickle", optional=True),
-             number("n_recordings", low=2, integer=True, optional=True), _data_options],
+             number("n_recordings", low=2, integer=True, optional=True),
+             number("seed", low=0, integer=True, optional=True),
+             number("fps", low=0, low_open=True, optional=True), _data_options],
 }
 
 

@@ -46,6 +46,8 @@ def _error(*overrides) -> str:
     ("device=gpu", "device", "cuda", "'gpu'"),
     ("sweep_name=a/b", "sweep_name", "folder name", "'a/b'"),
     ("data.target_fps=0", "data.target_fps", "> 0", "0"),
+    ("data.seed=-1", "data.seed", ">= 0", "-1"),
+    ("data.n_recordings=1", "data.n_recordings", ">= 2", "1"),
     ("data.observed_dofs=[]", "data.observed_dofs", "non-empty list", "[]"),
     ("+data.path=x.npz", "data.path", "not an option of loader 'synthetic'", "path"),
     ("data=archive", "data.path", "no value given", "???"),
@@ -84,3 +86,37 @@ def test_a_group_table_extends_in_one_line():
     assert problems == ["bip.filter: expected one of ekf, enkf, pf, got 'ukf'",
                         "bip.ensemble_size: expected an integer >= 2, got 1"]
     assert set(CHECKS) >= {"", "paths", "profile", "model", "segmentation", "bip", "gating", "tuning", "data"}
+
+
+#: keys checked by a cross-key function of their group instead of a one-key rule
+_FUNCTION_CHECKED = {("bip", "candidates"), ("tuning", "space"), ("data", "path"), ("data", "root")}
+
+
+def _rule_keys(group: str) -> set[str]:
+    return {c.key for c in CHECKS[group] if hasattr(c, "key")}
+
+
+def test_every_key_of_every_option_has_a_check():
+    """A new option in conf/ without a check in regen_bench.validation.CHECKS fails here."""
+    from pathlib import Path
+
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    unchecked = set()
+    groups = [g for g in CHECKS if g and (conf / g).is_dir()]
+    for group in groups:
+        for option in sorted(p.stem for p in (conf / group).glob("*.yaml")):
+            composed = resolve_config(_cfg(f"{group}={option}")) if group != "data" else None
+            values = composed[group] if composed else _data_group(option)
+            unchecked |= {(group, k) for k in values if k not in _rule_keys(group)
+                          and (group, k) not in _FUNCTION_CHECKED}
+    top = {k for k, v in resolve_config(_cfg()).items() if not isinstance(v, dict)}
+    unchecked |= {("", k) for k in top - _rule_keys("")}
+    assert not unchecked, f"keys without a check in regen_bench.validation.CHECKS: {sorted(unchecked)}"
+
+
+def _data_group(option: str) -> dict:
+    from omegaconf import OmegaConf
+
+    with initialize_config_module(version_base="1.3", config_module="regen_bench.conf"):
+        cfg = compose("config", overrides=[f"data={option}"])
+    return OmegaConf.to_container(cfg.data, resolve=False)  # ??? paths stay unresolved here
