@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import inspect
+from dataclasses import replace
 from typing import Callable
 
 from .archive import load_archive
 from .buetepage import load_buetepage
+from .errors import DataError
+from .frames import apply_frame
 from .legacy import load_buetepage_hr, load_nuisi
 from .synthetic import generate_synthetic
 from .types import InteractionDataset
+from .vocabulary import INTERACTION_NAMES, SEGMENT_NAMES, canonical_interaction
 
-__all__ = ["LOADERS", "load_dataset", "load_synthetic"]
+__all__ = ["LOADERS", "DEFAULT_FRAME", "DEFAULT_UP_AXIS", "COMMON_OPTIONS", "load_dataset", "load_synthetic",
+           "rename_interactions"]
 
 
 def load_synthetic(seed: int = 0, n_recordings: int = 192, fps: float = 40.0, n_pairs: int = 8,
@@ -31,9 +36,49 @@ LOADERS: dict[str, Callable[..., InteractionDataset]] = {
 }
 
 
+# Frames per loader: Cartesian positions in one shared space -> the robot's frame; NuiSI is already
+# per-agent framed (both agents at the origin of their own body frame) and the human-robot set's robot
+# side is joint angles: both stay as recorded.
+DEFAULT_FRAME: dict[str, str] = {"synthetic": "robot", "archive": "robot", "buetepage": "robot",
+                                 "nuisi": "recorded", "buetepage_hr": "recorded"}
+DEFAULT_UP_AXIS: dict[str, str] = {"synthetic": "z", "archive": "auto", "buetepage": "z",
+                                   "nuisi": "z", "buetepage_hr": "z"}
+# Options every loader accepts, applied after it: names, then frame.
+COMMON_OPTIONS = ("label_map", "frame", "up_axis")
+
+
 def loader_options(name: str) -> tuple[str, ...]:
-    """Keyword options the named loader accepts."""
-    return tuple(inspect.signature(LOADERS[name]).parameters)
+    """Keyword options the named loader accepts (its own and ``COMMON_OPTIONS``)."""
+    return tuple(inspect.signature(LOADERS[name]).parameters) + COMMON_OPTIONS
+
+
+def rename_interactions(ds: InteractionDataset, label_map=None) -> InteractionDataset:
+    """Interaction names through ``label_map`` ({from: to}), then the built-in aliases.
+
+    Recordings whose names end up equal share one label. The four canonical
+    interactions come first in their canonical order (label indices agree
+    across datasets), other names after them in order of appearance. An
+    unknown ``label_map`` key, or a name that collides with a segment class
+    of the structure rule, is a ``DataError`` naming ``data.label_map``.
+    """
+    label_map = dict(label_map or {})
+    unknown = sorted(set(map(str, label_map)) - set(ds.label_names))
+    if unknown:
+        raise DataError(f"data.label_map: unknown label(s) {unknown}; the dataset's labels are {list(ds.label_names)}")
+    renamed = [canonical_interaction(str(label_map.get(n, n))) for n in ds.label_names]
+    clash = sorted({n for n in renamed if n not in INTERACTION_NAMES and n in SEGMENT_NAMES})
+    if clash:
+        raise DataError(f"data.label_map: interaction name(s) {clash} equal a segment class of the structure "
+                        f"rule {list(SEGMENT_NAMES)}; map them to another name, e.g. data.label_map={{{clash[0]}: "
+                        f"{clash[0]}_interaction}}")
+    present = [n for n in INTERACTION_NAMES if n in renamed]
+    names = tuple(present + [n for n in dict.fromkeys(renamed) if n not in INTERACTION_NAMES])
+    if names == tuple(ds.label_names):
+        return ds
+    new = [names.index(n) for n in renamed]
+    recs = tuple(replace(r, label=new[r.label]) for r in ds.recordings)
+    return replace(ds, recordings=recs, label_names=names,
+                   meta={**ds.meta, "label_names_recorded": tuple(ds.label_names)})
 
 
 def load_dataset(name: str, **options) -> InteractionDataset:
@@ -42,11 +87,18 @@ def load_dataset(name: str, **options) -> InteractionDataset:
     name: ``"synthetic"`` (seed, n_recordings, ...), ``"archive"`` (path),
     ``"buetepage"`` (root), ``"nuisi"`` / ``"buetepage_hr"`` (path=None ->
     ``../shared/data/<name>/traj_data.npz`` from the working directory,
-    allow_pickle=False). Every loader accepts ``interpolate_gaps`` (0).
-    Unknown names or options raise ``ValueError``.
+    allow_pickle=False). Every loader accepts ``interpolate_gaps`` (0) and
+    ``COMMON_OPTIONS``: ``label_map`` ({from: to}, see ``rename_interactions``),
+    ``frame`` (``recorded|agent|robot``, default ``DEFAULT_FRAME[name]``) and
+    ``up_axis`` (``x|y|z|-x|-y|-z|auto``, default ``DEFAULT_UP_AXIS[name]``),
+    see ``frames.apply_frame``. Unknown names or options raise ``ValueError``.
     """
     if name not in LOADERS:
         raise ValueError(f"data: unknown loader {name!r}; expected one of {sorted(LOADERS)}")
+    options = dict(options)
+    label_map = options.pop("label_map", None)
+    frame = options.pop("frame", None) or DEFAULT_FRAME[name]
+    up_axis = options.pop("up_axis", None) or DEFAULT_UP_AXIS[name]
     known = loader_options(name)
     unknown = sorted(set(options) - set(known))
     if unknown:
@@ -55,4 +107,5 @@ def load_dataset(name: str, **options) -> InteractionDataset:
                 if p.default is inspect.Parameter.empty and p.name not in options]
     if required:
         raise ValueError(f"data={name}: missing required option(s) {required} (e.g. data.{required[0]}=...)")
-    return LOADERS[name](**options)
+    ds = rename_interactions(LOADERS[name](**options), label_map)
+    return apply_frame(ds, str(frame), str(up_axis))

@@ -18,13 +18,7 @@ import numpy as np
 
 from regen_bench.data.errors import DataError
 from regen_bench.data.types import MISSING_FIRST, MISSING_LAST, Segment
-from regen_bench.data.vocabulary import (
-    INITIATION_SEGMENT,
-    MAIN_SEGMENT,
-    RETURN_SEGMENT,
-    SEGMENT_CYCLIC,
-    SEGMENT_NAMES,
-)
+from regen_bench.data.vocabulary import SEGMENT_CYCLIC, SEGMENT_NAMES, interaction_structure
 
 __all__ = [
     "LABEL_FILE_COLUMNS",
@@ -48,22 +42,23 @@ def label_by_structure(pieces, interaction: str, segment_names=SEGMENT_NAMES,
     """Label contiguous ZCV pieces ``[(start, stop), ...]`` of one recording by the structure rule.
 
     interaction: the interaction's name (``wave``, ``handshake``, ``rocket``,
-    ``parachute``). One piece: all main movement; two: initiation + return.
+    ``parachute``, an alias of them, or any other name: the generic structure
+    ``reach -> <name> -> return``, see ``vocabulary.interaction_structure``).
+    One piece: all main movement; two: initiation + return.
     For a cyclic main movement, a first/last middle piece shorter than
     ``HALF_CYCLE_FRACTION`` of the median middle piece is marked incomplete
     (missing its first/last half cycle).
     """
-    if interaction not in MAIN_SEGMENT:
-        raise ValueError(f"interaction: no structure rule for {interaction!r}; known {sorted(MAIN_SEGMENT)}")
     names = tuple(segment_names)
-    for n in (INITIATION_SEGMENT[interaction], MAIN_SEGMENT[interaction], RETURN_SEGMENT):
+    structure = interaction_structure(interaction)
+    for n in structure:
         if n not in names:
-            raise ValueError(f"segment_names: the structure rule needs segment {n!r}; got {names}")
+            raise ValueError(f"segment_names: the structure rule for {interaction!r} needs segment {n!r}; "
+                             f"got {names} (see vocabulary.segment_vocabulary)")
     pieces = [(int(a), int(b)) for a, b in pieces]
     if not pieces:
         return ()
-    init, main, ret = (names.index(INITIATION_SEGMENT[interaction]), names.index(MAIN_SEGMENT[interaction]),
-                       names.index(RETURN_SEGMENT))
+    init, main, ret = (names.index(n) for n in structure)
     cyclic = bool(segment_cyclic[main]) if len(segment_cyclic) > main else False
     if len(pieces) == 1:
         return (Segment(pieces[0][0], pieces[0][1], main),)
