@@ -191,6 +191,10 @@ def load_prepared(spec: CellSpec):
                   segment_source=spec.segment_source)
     if spec.zcv_threshold is not None:
         kwargs["zcv_threshold"] = float(spec.zcv_threshold)
+    seg_cfg = spec.extra.get("config", {}).get("segmentation", {})
+    for key in ("zcv_method", "label_file"):  # segmentation.zcv_method / segmentation.label_file
+        if seg_cfg.get(key) is not None:
+            kwargs[key] = seg_cfg[key]
     for key in ("observed_dofs", "controlled_dofs"):  # DOF names or indices to keep (null: all)
         if spec.data.get(key) is not None:
             kwargs[key] = list(spec.data[key])
@@ -428,7 +432,8 @@ def _write_record(spec, out, ds, prep, searches, stages, metric_rows, per_class_
                 "class_cyclic": [bool(c) for c in prep.class_cyclic],
                 "interaction_names": list(prep.interaction_names), "stages": stages,
                 "timings": {"cell_seconds": seconds}, "fps": prep.fps,
-                "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)}})
+                "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)},
+                "segmentation": prep.segmentation, "frame": ds.meta.get("frame")})
     write_json(out / "record.json", rec)
     write_csv(out / "metrics.csv", pd.DataFrame(metric_rows, columns=METRIC_COLUMNS))
     write_csv(out / "per_class.csv", pd.DataFrame(per_class_rows))

@@ -220,9 +220,11 @@ def load_search(hit):
     return models, meta
 
 
-def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
+def library_key(spec: CellSpec, representation: str, data_key: str, segments_digest: str | None = None) -> str:
     cfg = {"representation": representation, "level": spec.level, "bip": spec.bip,
            "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
+    if segments_digest:  # ZCV or label-file segments: the demos depend on them
+        cfg["segments"] = segments_digest
     return stage_key("library", STAGE_VERSIONS["library"], cfg, fingerprint=data_key, seed=spec.seed)
 
 
@@ -232,7 +234,7 @@ def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: s
     from regen_bench.pipeline import build_library, collect_demos
     from regen_bench.pipeline.artifacts import save_library
 
-    key = library_key(spec, representation, data_key)
+    key = library_key(spec, representation, data_key, prep.segments_digest())
     bcfg = bip_config(spec)
 
     def compute(directory: Path):

@@ -21,8 +21,10 @@ def bp_root(small, tmp_path_factory):
 
 
 def test_synthetic_via_load_dataset_and_unknown_options():
-    ds = load_dataset("synthetic", seed=1, n_recordings=8, interpolate_gaps=0)
+    ds = load_dataset("synthetic", seed=1, n_recordings=8, interpolate_gaps=0, frame="recorded")
     assert ds.fingerprint() == synthetic(1, 8).fingerprint()
+    robot = load_dataset("synthetic", seed=1, n_recordings=8)  # default frame: the robot's
+    assert robot.meta["frame"]["frame"] == "robot" and robot.fingerprint() != ds.fingerprint()
     with pytest.raises(ValueError, match="bogus.*synthetic"):
         load_dataset("synthetic", bogus=1)
     with pytest.raises(ValueError, match="unknown loader"):
@@ -35,7 +37,7 @@ def test_archive_round_trip(small, tmp_path):
     ds = replace(small, recordings=tuple(replace(r, split="train" if i % 2 else "test")
                                          for i, r in enumerate(small.recordings)))
     p = write_archive(ds, tmp_path / "a.npz")
-    back = load_dataset("archive", path=str(p))
+    back = load_dataset("archive", path=str(p), frame="recorded")
     assert back.fingerprint() == ds.fingerprint()
     assert [r.segments for r in back.recordings] == [r.segments for r in ds.recordings]
     assert [r.name for r in back.recordings] == [r.name for r in ds.recordings]
@@ -48,7 +50,7 @@ def test_buetepage_round_trip_gives_back_the_frames(small, bp_root):
     assert "hand_wave_s1_1.csv" in files and (bp_root / "hh" / "segmentation" / "rocket_2.npy").is_file()
     header = (bp_root / "hh" / "p1" / "rocket_s1_1.csv").read_text().splitlines()[0].split(",")
     assert len(header) == 1 + 26 * 7 and sum(h[-3] == "Q" for h in header) == 26 * 4
-    back = load_dataset("buetepage", root=str(bp_root))
+    back = load_dataset("buetepage", root=str(bp_root), frame="recorded")
     assert back.fps == pytest.approx(40.0) and back.observed_dims == 45 and back.controlled_dims == 45
     orig = sorted(small.recordings, key=lambda r: r.label)  # the writer groups by action, in label order
     order = {"hand_wave": 0, "hand_shake": 1, "rocket": 2, "parachute": 3}

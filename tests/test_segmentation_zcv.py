@@ -20,7 +20,7 @@ def test_zcv_signals_figure_3_2():
     assert sig.position.shape == (26,) and sig.velocity.shape == (25,)
     np.testing.assert_allclose(sig.velocity, np.diff(x))
     assert sig.entries.tolist() == [5, 12] and sig.exits.tolist() == [8, 22]
-    assert sig.boundaries.tolist() == [7, 17]  # middle of each still run
+    assert sig.boundaries.tolist() == sig.exits.tolist() == [8, 22]  # where |v| leaves the band
     with pytest.raises(ValueError, match="threshold"):
         zcv_signals(x, 0.0)
     with pytest.raises(ValueError, match="n_steps"):
@@ -30,12 +30,13 @@ def test_zcv_signals_figure_3_2():
 def test_no_over_segmentation_in_stillness_and_at_the_ends():
     x = np.concatenate([np.zeros(10), _steps(), np.full(10, _steps()[-1])])
     b = find_zcv_boundaries(x[:, None], 0.5)
-    assert b.tolist() == [17, 27]  # leading/trailing stillness gives no boundary
+    assert b.tolist() == [18, 32]  # where |v| leaves the band; leading/trailing stillness gives no boundary
+    assert find_zcv_boundaries(x, 0.5, position="middle").tolist() == [17, 27]
     assert find_zcv_boundaries(x, 0.5, position="entry").tolist() == [15, 22]
     assert find_zcv_boundaries(x, 0.5, position="exit").tolist() == [18, 32]
     # all DOFs must be still: a second DOF moving during the first pause removes that boundary
     y = np.stack([x, np.where(np.arange(x.size) < 19, np.arange(x.size) * 1.0, 19.0)], axis=1)
-    assert find_zcv_boundaries(y, 0.5).tolist() == [27]
+    assert find_zcv_boundaries(y, 0.5).tolist() == [32]
     assert split_at_boundaries(10, [3, 7]) == [(0, 3), (3, 7), (7, 10)]
 
 
@@ -45,20 +46,29 @@ def test_match_boundaries():
     assert m["mean_abs_error"] == 1.0
 
 
-def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
-    """ZCV on the normalised 5 Hz synthetic set vs the ground truth, tolerance 1 frame (0.2 s).
+def _boundary_agreement(prep_truth, prep_zcv, tolerance):
+    totals = np.zeros(3)
+    for truth, det in zip(prep_truth.segments, prep_zcv.segments):
+        m = match_boundaries([s.start for s in det[1:]], [s.start for s in truth[1:]], tolerance=tolerance)
+        totals += [m["n_true"], m["n_detected"], m["n_matched"]]
+    return totals[2] / totals[0], totals[2] / totals[1]
 
-    Measured (seed 0, 192 recordings, threshold 0.1): recall 0.995, precision 0.993.
+
+def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
+    """The default ZCV method on the 5 Hz synthetic set vs the ground truth, tolerance 2 frames (0.4 s).
+
+    The ground truth is the middle of each pause; ZCV places a boundary where the
+    velocity leaves the band (the pause's end, thesis 3.2.1), 1-2 frames later.
+    Measured (seed 0, 192 recordings): motion recall 0.973, precision 0.978 (the thesis's
+    all-DOF rule, zcv_method=all_dofs: 0.968 / 0.966).
     """
     ds = synthetic()
-    prep = prepare_dataset(ds, setting="seg", n_folds=0)  # ground-truth segments at 5 Hz
-    totals = np.zeros(3)
-    for o, c, segs in zip(prep.observed, prep.controlled, prep.segments):
-        det = find_zcv_boundaries(np.concatenate([o, c], axis=1), DEFAULT_ZCV_THRESHOLD)
-        m = match_boundaries(det, [s.start for s in segs[1:]], tolerance=1)
-        totals += [m["n_true"], m["n_detected"], m["n_matched"]]
-    recall, precision = totals[2] / totals[0], totals[2] / totals[1]
+    truth = prepare_dataset(ds, setting="seg", n_folds=0)  # ground-truth segments at 5 Hz
+    zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
+    recall, precision = _boundary_agreement(truth, zcv, tolerance=2)
+    print(recall, precision)
     assert recall >= 0.97 and precision >= 0.97, (recall, precision)
+    assert zcv.segmentation["method"] == "motion" and zcv.segmentation["valid_share"] >= 0.97, zcv.segmentation
 
 
 def test_zcv_plus_structure_rule_recovers_the_frame_labels():
@@ -67,4 +77,6 @@ def test_zcv_plus_structure_rule_recovers_the_frame_labels():
     zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
     assert zcv.segment_source == "zcv"
     agree = np.mean(np.concatenate([a == b for a, b in zip(gt.targets, zcv.targets)]))
-    assert agree >= 0.95
+    # 0.90 measured: the ground truth cuts in the middle of each pause, ZCV where the movement
+    # resumes (thesis 3.2.1), so the frames of the pause's second half disagree by construction
+    assert agree >= 0.88

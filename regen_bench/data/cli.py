@@ -141,6 +141,7 @@ def main(argv=None) -> int:
             print(json.dumps(out, indent=2))
         elif args.command == "convert":
             loader, data_opts, _ = parse_overrides(args.overrides)
+            data_opts.setdefault("frame", "recorded")  # convert keeps the recordings as given unless asked
             ds = load_dataset(loader, **data_opts)
             path = write_archive(ds, Path(args.out))
             logger.info("wrote %s", path)

@@ -1,4 +1,5 @@
-"""Segmentation: zero-crossing-velocity boundaries (zcv) and segment labels (labels)."""
+"""Segmentation: zero-crossing-velocity boundaries (zcv: all DOFs; motion: what moves, with structure
+repair), segment labels (labels) and their quality (quality)."""
 
 from .labels import (
     LABEL_FILE_COLUMNS,
@@ -9,6 +10,8 @@ from .labels import (
     segment_phase,
     write_label_file,
 )
+from .motion import MotionParams, MotionSegmentation, segment_by_motion
+from .quality import is_valid_structure, segmentation_quality
 from .zcv import (
     DEFAULT_ZCV_THRESHOLD,
     ZCVSignals,
@@ -21,6 +24,11 @@ from .zcv import (
 )
 
 __all__ = [
+    "MotionParams",
+    "MotionSegmentation",
+    "is_valid_structure",
+    "segment_by_motion",
+    "segmentation_quality",
     "DEFAULT_ZCV_THRESHOLD",
     "LABEL_FILE_COLUMNS",
     "ZCVSignals",

@@ -5,8 +5,10 @@ The velocity is approximated by forward differences, ``v[t] = x[t+1] - x[t]``
 is below the threshold. A boundary is created only where the velocity exceeds
 the threshold again after undershooting it (moving -> still -> moving), so a
 long period of stillness yields one boundary, not many; stillness at the
-start or end of a recording yields none. The boundary is placed in the
-still run (its middle by default). Works on raw or normalised trajectories:
+start or end of a recording yields none. The boundary is placed where the
+velocity leaves the band (the last still frame, where the next movement
+starts: thesis 3.2.1) by default; ``position="middle"`` places it in the
+middle of the still run instead. Works on raw or normalised trajectories:
 the threshold is in the trajectory's units per step.
 """
 
@@ -78,14 +80,14 @@ def find_still_runs(trajectory: np.ndarray, threshold: float) -> np.ndarray:
 
 
 def find_zcv_boundaries(trajectory: np.ndarray, threshold: float = DEFAULT_ZCV_THRESHOLD,
-                        position: str = "middle", min_gap: int = 1) -> np.ndarray:
+                        position: str = "exit", min_gap: int = 1) -> np.ndarray:
     """ZCV segment boundaries of a trajectory.
 
     trajectory: ``(n_steps, n_dofs)`` (or ``(n_steps,)``).
     threshold: still when ``|v| < threshold`` for every DOF (units per step).
-    position: where in a still run the boundary goes: ``"middle"`` (default),
-    ``"entry"`` (its first frame) or ``"exit"`` (its last frame, where the next
-    movement starts).
+    position: where in a still run the boundary goes: ``"exit"`` (default: its
+    last frame, where the velocity leaves the band and the next movement
+    starts), ``"middle"`` or ``"entry"`` (its first frame).
     min_gap: boundaries closer than this many frames to each other or to
     either end are dropped (keeps segments non-empty).
 
@@ -120,7 +122,7 @@ class ZCVSignals:
     position: ``(n_steps,)``; velocity: ``(n_steps - 1,)`` forward differences;
     entries: step indices where ``|v|`` enters the threshold band (below it
     after being above); exits: step indices where it leaves the band again;
-    boundaries: the resulting segment boundaries (frames, middle of each
+    boundaries: the resulting segment boundaries (frames, the exit of each
     entry-exit run); threshold: the threshold used.
     """
 
