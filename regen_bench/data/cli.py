@@ -5,6 +5,8 @@
     regen-data describe [data=<loader>] [data.<option>=<value> ...] [prep.<option>=<value> ...] [--preprocessed]
     regen-data convert  [data=<loader>] [data.<option>=<value> ...] --out FILE.npz
     regen-data synth    --out DIR [--format archive|buetepage] [--seed N] [--recordings N]
+    regen-data segment  [data=<loader>] [data.<option>=<value> ...] [prep.<option>=<value> ...] --out labels.csv
+                        [--figures DIR]
 
 Overrides are Hydra-style ``key=value`` tokens parsed here (values through
 ``yaml.safe_load``): ``data=<name>`` picks the loader (default synthetic),
@@ -81,6 +83,7 @@ def describe(ds) -> dict:
         "segment_counts": {n: int(segs.get(n, 0)) for n in ds.segment_names} if segs else {},
         "min_length": int(min(lengths)),
         "max_length": int(max(lengths)),
+        "frame": ds.meta.get("frame", {"frame": "recorded"}),
     }
 
 
@@ -104,7 +107,19 @@ def _describe_prepared(prep) -> dict:
         "test": int(prep.test_idx.size),
         "class_weights": [round(float(w), 6) for w in prep.class_weights],
         "fingerprint": prep.fingerprint,
+        "segmentation": prep.segmentation,
     }
+
+
+def _segment(args) -> dict:
+    """``regen-data segment``: ZCV (by default) segments of every recording for review."""
+    from regen_bench.segmentation.review import write_review
+
+    loader, data_opts, prep_opts = parse_overrides(args.overrides)
+    ds = load_dataset(loader, **data_opts)
+    prep_opts = {"setting": "seg", "segment_source": "zcv", "n_folds": 0, **prep_opts}
+    lengths = [r.n_steps for r in ds.recordings]  # prepare_dataset keeps the recordings' order
+    return write_review(prepare_dataset(ds, **prep_opts), lengths, ds.fps, args.out, args.figures)
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -116,6 +131,10 @@ def _build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("convert", help="write any supported source as an archive")
     c.add_argument("overrides", nargs="*")
     c.add_argument("--out", required=True, help="output .npz file")
+    g = sub.add_parser("segment", help="ZCV segments as a label file (source rate) + one figure per recording")
+    g.add_argument("overrides", nargs="*")
+    g.add_argument("--out", required=True, help="output label file (.csv) for segmentation.label_file")
+    g.add_argument("--figures", default=None, help="folder for one PNG per recording")
     s = sub.add_parser("synth", help="write the synthetic set")
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--format", choices=("archive", "buetepage"), default="archive")
@@ -146,6 +165,8 @@ def main(argv=None) -> int:
             path = write_archive(ds, Path(args.out))
             logger.info("wrote %s", path)
             print(json.dumps({"out": str(path), "recordings": len(ds.recordings)}))
+        elif args.command == "segment":
+            print(json.dumps(_segment(args)))
         else:
             ds = generate_synthetic(seed=args.seed, n_recordings=args.recordings)
             out_dir = Path(args.out)

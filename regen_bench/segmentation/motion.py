@@ -22,7 +22,9 @@ z-scored units suits no recording, so here
    needs initiation -> at least one main segment -> return, i.e. at least
    three pieces; missing cuts are added at the deepest minima of the pooled
    speed (the initiation's end in the first half, the return's start in the
-   second half).
+   second half); then an initiation that runs into the main movement without
+   a full pause ends at its first slow-down (a local minimum of the pooled
+   speed below ``high``) and a return starts at its last one.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 __all__ = ["MotionParams", "MotionSegmentation", "agent_speed", "hysteresis_boundaries", "merge_close",
-           "repair_structure", "segment_by_motion"]
+           "repair_structure", "segment_by_motion", "trim_ends"]
 
 COMBINE = ("mean", "union")
 
@@ -151,6 +153,30 @@ def _deepest_minimum(speed: np.ndarray, lo: int, hi: int) -> int | None:
     return int(np.argmin(seg)) + max(lo, 1)
 
 
+def _slow_minima(speed: np.ndarray, lo: int, hi: int, high: float, piece: tuple[int, int]) -> list[int]:
+    """Frames ``t + 1`` (in ``[lo, hi]``) after local minima ``t`` of ``speed`` below ``high`` that
+    lie between movement (speed above ``high`` before and after them inside ``piece``)."""
+    out = []
+    a, b = piece
+    for t in range(max(lo - 1, 1), min(hi, speed.size - 1)):
+        if speed[t] < high and speed[t] <= speed[t - 1] and speed[t] <= speed[t + 1]:
+            if speed[max(a, 0):t].max(initial=0) > high and speed[t + 1:b].max(initial=0) > high:
+                out.append(t + 1)
+    return out
+
+
+def trim_ends(boundaries, speed: np.ndarray, n_steps: int, min_frames: int, high: float) -> np.ndarray:
+    """Cut the initiation at its first slow-down and the return at its last (local minima of the pooled
+    speed below ``high``): a main movement that runs on without a full pause is not initiation/return."""
+    b = sorted(int(v) for v in np.asarray(boundaries).ravel())
+    if len(b) < 2:
+        return np.asarray(b, dtype=np.int64)
+    first = _slow_minima(speed, min_frames, b[0] - min_frames, high, (0, b[0]))
+    last = _slow_minima(speed, b[-1] + min_frames, n_steps - min_frames, high, (b[-1], n_steps))
+    extra = ([first[0]] if first else []) + ([last[-1]] if last else [])
+    return merge_close(b + extra, n_steps, min_frames)
+
+
 def repair_structure(boundaries, speed: np.ndarray, n_steps: int, min_frames: int) -> np.ndarray:
     """Boundaries giving at least three pieces (initiation, main, return) where the length allows.
 
@@ -199,5 +225,6 @@ def segment_by_motion(observed: np.ndarray, controlled: np.ndarray,
     detected = merge_close(found, n, int(params.min_frames))
     pooled = rel.max(axis=0)
     boundaries = repair_structure(detected, pooled, n, int(params.min_frames))
+    boundaries = trim_ends(boundaries, pooled, n, int(params.min_frames), params.high)
     return MotionSegmentation(speed=rel, boundaries=boundaries, detected=detected,
                               band=(float(params.low), float(params.high)))
