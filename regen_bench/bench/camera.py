@@ -1,6 +1,6 @@
 """A camera-frame archive, as a lab's own Kinect-style recordings look (issue: real recordings).
 
-``python -m regen_bench.bench camera --out FILE.npz [--recordings N] [--seed S]`` writes the
+``python -m regen_bench.bench camera --out FILE.npz [--recordings N] [--seed S] [--compare-frames]`` writes the
 synthetic set as a depth camera would have seen it: 8 joints per person
 (head, neck, both shoulders, elbows and hands) under generic names
 (``joint0_x`` ...), about 31 Hz, y up, each recording under its own random
@@ -10,6 +10,10 @@ interactions named ``waving``, ``handshake``, ``rocket``, ``parachute``.
 Then run the grid on it with no extra options::
 
     python -m regen_bench +sweep=ablation data=archive data.path=FILE.npz
+
+``--compare-frames`` also trains the NoSeg classifier (quick-profile epochs,
+fixed parameters, several seeds) on it in the ``robot`` and the ``recorded``
+frame and prints the test accuracies (``compare_frames``).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from regen_bench.data import generate_synthetic, resample_trajectory, write_arch
 from regen_bench.data.skeleton import UPPER_BODY_JOINTS
 from regen_bench.data.types import InteractionDataset
 
-__all__ = ["CAMERA_JOINTS", "CAMERA_LABELS", "camera_view", "build_camera_archive", "main"]
+__all__ = ["CAMERA_JOINTS", "CAMERA_LABELS", "camera_view", "build_camera_archive", "compare_frames", "main"]
 
 logger = logging.getLogger(__name__)
 
@@ -67,16 +71,44 @@ def build_camera_archive(ds: InteractionDataset, rng: np.random.Generator, fps: 
                               fps=float(fps), dof_names=names + names, source="camera")
 
 
+def compare_frames(ds: InteractionDataset, frames=("robot", "recorded"), seeds=(0, 1, 2), epochs: int = 12,
+                   lr: float = 0.01, up_axis: str = "auto") -> dict:
+    """Per-frame NoSeg classifier test accuracies ``{frame: [acc per seed]}`` (observed agent only,
+    the thesis's CL model with fixed parameters; split and z-scores as in a cell)."""
+    from regen_bench.data import prepare_dataset
+    from regen_bench.data.frames import apply_frame
+    from regen_bench.nets import SequenceSet
+    from regen_bench.nets.train import NetParams, TrainConfig, evaluate_classifier, train_classifier
+
+    out = {}
+    for frame in frames:
+        p = prepare_dataset(apply_frame(ds, frame, up_axis), setting="noseg", n_folds=0, seed=0)
+        sets = [SequenceSet.from_sequences([p.observed[i] for i in idx], [p.targets[i] for i in idx])
+                for idx in (p.train_idx, p.test_idx)]
+        out[frame] = []
+        for seed in seeds:
+            res = train_classifier(sets[0], None, NetParams(lr=lr, dropout=0.1),
+                                   TrainConfig(epochs=epochs, batch_size=40, seed=int(seed)), n_classes=p.n_classes)
+            out[frame].append(round(float(evaluate_classifier(res.model, sets[1])["accuracy"]), 4))
+        logger.info("frame %s: NoSeg CL test accuracy %s", frame, out[frame])
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m regen_bench.bench camera", description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="output .npz archive")
     p.add_argument("--recordings", type=int, default=120)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--compare-frames", action="store_true", help="train NoSeg CL in the robot and recorded frames")
     args = p.parse_args(argv)
     rng = np.random.default_rng(np.random.SeedSequence([int(args.seed), 31]))
     ds = build_camera_archive(generate_synthetic(seed=args.seed, n_recordings=args.recordings, n_pairs=5), rng)
     path = write_archive(ds, args.out)
     logger.info("wrote %s", path)
-    print(json.dumps({"out": str(path), "recordings": len(ds.recordings), "fps": ds.fps,
-                      "labels": list(ds.label_names)}))
+    summary = {"out": str(path), "recordings": len(ds.recordings), "fps": ds.fps, "labels": list(ds.label_names)}
+    if args.compare_frames:
+        acc = compare_frames(ds)
+        summary["noseg_cl_accuracy"] = {f: {"seeds": a, "median": float(np.median(a))} for f, a in acc.items()}
+        summary["chance"] = 1.0 / len(ds.label_names)
+    print(json.dumps(summary))
     return 0
