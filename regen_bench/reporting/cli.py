@@ -32,6 +32,20 @@ __all__ = ["main", "build_report"]
 log = logging.getLogger("regen_bench.reporting")
 
 
+
+def _segmentation_note(results, data: str) -> str:
+    """Caption sentence with the segmentation quality the Seg/SegW records carry (empty if none)."""
+    rec = results.records[results.records["data"] == data] if "record" in results.records else []
+    for r in (rec["record"] if len(rec) else []):
+        q = r.get("segmentation") if isinstance(r, dict) else None
+        if q:
+            spr = q.get("segments_per_recording", {})
+            return (f" Segments of the Seg/SegW cells: {q['source']} ({q['method']}); {q['valid']} of "
+                    f"{q['recordings']} recordings valid (initiation, main, return: {q['valid_share']:.0%}), "
+                    f"{spr.get('median', 0):g} segments per recording (max {spr.get('max', 0)}), "
+                    f"{len(q.get('missing_main', []))} without a main segment.")
+    return ""
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "-" for c in str(text)).strip("-") or "x"
 
@@ -140,7 +154,8 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
                 add_figure(draw(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}"),
                            f"Figure 3.2: zero-velocity segmentation{on}",
                            "One DOF: position with the steps where |velocity| enters/exits the "
-                           "threshold band (top), velocity with the ±threshold band (bottom).",
+                           "threshold band (top), velocity with the ±threshold band (bottom)."
+                           + _segmentation_note(results, data),
                            section)
                 add_figure(draw(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}"),
                            f"Training curves{on}",
