@@ -3,6 +3,7 @@ import pytest
 
 from regen_bench.data import DataError, SEGMENT_CYCLIC, SEGMENT_NAMES, prepare_dataset
 from regen_bench.data.types import Segment
+from regen_bench.data.vocabulary import segment_vocabulary
 from regen_bench.segmentation import (class_weights, frame_targets, label_by_structure, read_label_file,
                                       segment_phase, write_label_file)
 
@@ -18,8 +19,12 @@ def test_structure_rule():
     assert [SEGMENT_NAMES[s.label] for s in rocket] == ["reach", "rocket", "return"]
     assert (rocket[1].start, rocket[1].stop) == (5, 14)
     assert [SEGMENT_NAMES[s.label] for s in label_by_structure([(0, 4), (4, 9)], "handshake")] == ["reach", "return"]
-    with pytest.raises(ValueError, match="structure rule"):
-        label_by_structure([(0, 3)], "hug")
+    with pytest.raises(ValueError, match="structure rule for 'hug' needs segment 'hug'"):
+        label_by_structure([(0, 3)], "hug")  # the canonical 7 classes lack the generic main class
+    names, cyclic = segment_vocabulary(["hug"])
+    hug = label_by_structure([(0, 3), (3, 6), (6, 9), (9, 12)], "hug", names, cyclic)
+    assert [names[s.label] for s in hug] == ["reach", "hug", "return"]
+    assert [names[s.label] for s in label_by_structure([(0, 3), (3, 8)], "Waving")] == ["raise", "return"]
 
 
 def test_targets_weights_and_phase():

@@ -71,12 +71,12 @@ def test_review_loop_round_trip(tmp_path, capsys):
     # a person's correction: relabel one segment, shorten a recording's rows -> errors name file and recording
     rows = list(csv.DictReader(open(labels)))
     rows[0]["label"] = "reach"
-    rows[-1]["stop"] = str(int(rows[-1]["stop"]) + 5)
+    rows[-1]["stop"] = str(int(rows[-1]["stop"]) + 5)  # longer than the recording
     with open(labels, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    with pytest.raises(DataError, match=r"labels\.csv:\d+: segment .* outside recording"):
+    with pytest.raises(DataError, match=r"segmentation\.label_file: .*labels\.csv:\d+: segment .* outside recording"):
         prepare_dataset(loaded, setting="seg", n_folds=0, label_file=labels)
 
 

@@ -155,9 +155,12 @@ def _source_segments(work: InteractionDataset, setting: str, segment_source: str
     if setting == "noseg":
         return work, seg_names, seg_cyclic, "none"
     if label_file is not None:
-        per_rec, seg_names, seg_cyclic = read_label_file(
-            label_file, [r.name for r in work.recordings], [r.n_steps for r in work.recordings],
-            work.segment_names or None)
+        try:
+            per_rec, seg_names, seg_cyclic = read_label_file(
+                label_file, [r.name for r in work.recordings], [r.n_steps for r in work.recordings],
+                work.segment_names or None)
+        except DataError as e:  # name the option that points at the file
+            raise DataError(f"segmentation.label_file: {e}") from None
         empty = [work.recordings[i].name for i, s in enumerate(per_rec) if not s]
         if empty:
             raise DataError(f"{label_file}: no segments for recording(s) {empty[:5]} (segmentation.label_file)")
