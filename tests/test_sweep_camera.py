@@ -1,0 +1,39 @@
+"""A camera-frame archive (generic joint names, ~31 Hz, y up, per-recording placement, names like
+``waving``, no annotations) runs the whole grid with no data options beyond its path."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from regen_bench.bench.camera import build_camera_archive
+from regen_bench.data import generate_synthetic, write_archive
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_camera_archive_runs_all_nine_cells(tmp_path):
+    ds = build_camera_archive(generate_synthetic(seed=0, n_recordings=24, n_pairs=5), np.random.default_rng(0))
+    path = write_archive(ds, tmp_path / "camera.npz")
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    cmd = [sys.executable, "-m", "regen_bench", "+sweep=ablation", "profile=smoke", "data=archive",
+           f"data.path={path}", f"paths.results={tmp_path}/results", f"paths.sweeps={tmp_path}/sweeps",
+           "progress=false"]
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    cells = sorted((tmp_path / "results").glob("*/*/status.json"))
+    assert len(cells) == 9
+    for status in cells:
+        s = json.loads(status.read_text())
+        assert s["status"] == "done", (status.parent.name, s.get("reason"))
+        rec = json.loads((status.parent / "record.json").read_text())
+        assert rec["frame"]["frame"] == "robot" and rec["frame"]["up_axis"] == "y"
+        assert rec["interaction_names"] == ["wave", "handshake", "rocket", "parachute"]
+        if rec["axes"]["segmentation"] != "noseg":
+            assert rec["segmentation"]["method"] == "motion" and rec["segmentation"]["valid_share"] >= 0.95
