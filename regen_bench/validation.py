@@ -33,8 +33,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from regen_bench.data.loaders import LOADERS
-from regen_bench.data.prepare import SEGMENT_SOURCES
+from regen_bench.data.frames import FRAMES, UP_AXES
+from regen_bench.data.loaders import LOADERS, loader_options
+from regen_bench.data.prepare import SEGMENT_SOURCES, ZCV_METHODS
 
 __all__ = ["ConfigError", "Rule", "CHECKS", "one_of", "number", "flag", "text", "optional_list",
            "resolve_config", "validate_config", "config_problems"]
@@ -187,10 +188,10 @@ def _data_options(group: dict, config: dict) -> Iterable[str]:
         return  # reported by the loader rule
     params = inspect.signature(LOADERS[loader]).parameters
     options = {k: v for k, v in group.items() if k not in DATA_META_KEYS}
-    unknown = sorted(set(options) - set(params))
+    unknown = sorted(set(options) - set(loader_options(loader)))  # + frame, up_axis, label_map
     if unknown:
         yield (f"data.{unknown[0]}: not an option of loader {loader!r}; expected one of "
-               f"{', '.join(params)}, got {sorted(options)}")
+               f"{', '.join(loader_options(loader))}, got {sorted(options)}")
     for name, p in params.items():
         if p.default is inspect.Parameter.empty and name not in options:
             yield f"data.{name}: missing; loader {loader!r} needs it (e.g. data.{name}=...)"
@@ -219,7 +220,10 @@ CHECKS: dict[str, list] = {
               number("hidden", low=1, integer=True, optional=True), flag("latent", optional=True)],
     "segmentation": [text("name"), one_of("setting", ("seg", "segw", "noseg")),
                      number("zcv_threshold", low=0, low_open=True, optional=True, nullable=True),
-                     one_of("segment_source", SEGMENT_SOURCES, optional=True)],
+                     one_of("segment_source", SEGMENT_SOURCES, optional=True),
+                     one_of("zcv_method", ZCV_METHODS, optional=True),
+                     Rule("label_file", lambda v: isinstance(v, str) and Path(v).is_file(),
+                          "an existing label file (regen-data segment --out FILE)", optional=True, nullable=True)],
     "bip": [one_of("mode", ("robust", "reference")), one_of("criterion", ("aic", "bic")),
             number("process_var", low=0), number("noise_scale", low=0, low_open=True),
             number("controlled_noise", low=0, low_open=True), number("noise_floor", low=0, optional=True),
@@ -229,7 +233,11 @@ CHECKS: dict[str, list] = {
     "data": [text("name"), one_of("loader", sorted(LOADERS)), number("target_fps", low=0, low_open=True),
              optional_list("observed_dofs"), optional_list("controlled_dofs"),
              number("interpolate_gaps", low=0, integer=True, optional=True), flag("allow_pickle", optional=True),
-             number("n_recordings", low=2, integer=True, optional=True), _data_options],
+             number("n_recordings", low=2, integer=True, optional=True),
+             one_of("frame", FRAMES, optional=True, nullable=True),
+             one_of("up_axis", UP_AXES, optional=True, nullable=True),
+             Rule("label_map", lambda v: isinstance(v, dict), "a mapping {from: to}", optional=True, nullable=True),
+             _data_options],
 }
 
 

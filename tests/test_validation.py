@@ -50,6 +50,11 @@ def _error(*overrides) -> str:
     ("+data.path=x.npz", "data.path", "not an option of loader 'synthetic'", "path"),
     ("data=archive", "data.path", "no value given", "???"),
     ("data=archive data.path=missing.npz", "data.path", "an existing file", "'missing.npz'"),
+    ("data.frame=camera", "data.frame", "recorded, agent, robot", "'camera'"),
+    ("data.up_axis=w", "data.up_axis", "x, y, z", "'w'"),
+    ("data.label_map=[a]", "data.label_map", "a mapping", "['a']"),
+    ("segmentation.zcv_method=pelt", "segmentation.zcv_method", "motion, all_dofs", "'pelt'"),
+    ("segmentation.label_file=missing.csv", "segmentation.label_file", "an existing label file", "'missing.csv'"),
 ])
 def test_bad_value_names_key_allowed_and_given(override, key, allowed, given):
     message = _error(*override.split())
