@@ -46,7 +46,7 @@ def test_body_frames_undo_a_camera_placement(frame):
     a, b = apply_frame(ds, frame, "z"), apply_frame(repose(ds), frame, "z")
     _assert_same_frames(a, b, 1e-9)
     assert a.meta["frame"]["method"] == ["shoulders"] and a.meta["frame"]["mirrored_recordings"] == 0
-    for t in a.meta["frame_transforms"]:
+    for t in a.meta["frame_transforms"].values():
         assert np.linalg.det(t.rotation_controlled) == pytest.approx(1.0)
         np.testing.assert_allclose(t.rotation_controlled @ t.rotation_controlled.T, np.eye(3), atol=1e-12)
 
@@ -57,7 +57,7 @@ def test_robot_frame_geometry():
         hips_c, hips_o = r.controlled[0, :3], r.observed[0, :3]  # Hips is the first joint
         np.testing.assert_allclose(hips_c, 0.0, atol=1e-12)  # the robot's torso is the origin
         assert hips_o[0] > 0.7 and abs(hips_o[1]) < 0.2  # the human stands about 1 m in front of it
-    t = ds.meta["frame_transforms"][0]
+    t = ds.meta["frame_transforms"][ds.recordings[0].name]
     # recorded so a robot can map back: p = R^T p' + o
     orig = synthetic(0, 8).recordings[0].controlled[5, 3:6]
     back = t.rotation_controlled.T @ ds.recordings[0].controlled[5, 3:6] + t.origin_controlled
@@ -71,7 +71,7 @@ def test_mirrored_input_is_flagged_and_never_reflected():
                                   for r in ds.recordings)
     out = apply_frame(mirrored, "robot", "z")
     assert out.meta["frame"]["mirrored_recordings"] == len(ds.recordings)  # every one alike, detected
-    assert all(np.linalg.det(t.rotation_controlled) > 0 for t in out.meta["frame_transforms"])
+    assert all(np.linalg.det(t.rotation_controlled) > 0 for t in out.meta["frame_transforms"].values())
 
 
 def test_generic_joint_names_use_the_partner_direction_and_up_axis_is_detected():

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.slow
 def test_camera_archive_runs_all_nine_cells(tmp_path):
-    ds = build_camera_archive(generate_synthetic(seed=0, n_recordings=24, n_pairs=5), np.random.default_rng(0))
+    ds = build_camera_archive(generate_synthetic(seed=0, n_recordings=32, n_pairs=5), np.random.default_rng(0))
     path = write_archive(ds, tmp_path / "camera.npz")
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", "1")
@@ -34,6 +34,8 @@ def test_camera_archive_runs_all_nine_cells(tmp_path):
         assert s["status"] == "done", (status.parent.name, s.get("reason"))
         rec = json.loads((status.parent / "record.json").read_text())
         assert rec["frame"]["frame"] == "robot" and rec["frame"]["up_axis"] == "y"
+        frames = json.loads((status.parent / "frames.json").read_text())  # per-recording rotation + origin
+        assert len(frames) == 24 and len(next(iter(frames.values()))["rotation_controlled"]) == 3  # subsample
         assert rec["interaction_names"] == ["wave", "handshake", "rocket", "parachute"]
         if rec["axes"]["segmentation"] != "noseg":
             assert rec["segmentation"]["method"] == "motion" and rec["segmentation"]["valid_share"] >= 0.95

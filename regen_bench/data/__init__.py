@@ -4,6 +4,7 @@ Buetepage human-robot), writers and preprocessing."""
 from .archive import load_archive, write_archive
 from .buetepage import load_buetepage, write_buetepage
 from .errors import DataError
+from .frames import FRAMES, apply_frame
 from .legacy import load_buetepage_hr, load_nuisi
 from .loaders import LOADERS, load_dataset, loader_options
 from .prepare import SEGMENT_SOURCES, SETTINGS, PreparedData, prepare_dataset
@@ -23,6 +24,7 @@ from .vocabulary import INTERACTION_NAMES, SEGMENT_CYCLIC, SEGMENT_NAMES
 
 __all__ = [
     "DataError",
+    "FRAMES",
     "INTERACTION_NAMES",
     "InteractionDataset",
     "LOADERS",
@@ -35,6 +37,7 @@ __all__ = [
     "SETTINGS",
     "Segment",
     "UPPER_BODY_JOINTS",
+    "apply_frame",
     "dof_names",
     "generate_synthetic",
     "joint_names",

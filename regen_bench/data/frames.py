@@ -220,7 +220,8 @@ def apply_frame(ds: InteractionDataset, frame: str, up_axis: str = "auto") -> In
     up_axis: ``x|y|z|-x|-y|-z`` or ``auto`` (``detect_up_axis``). The result's
     ``meta["frame"]`` records the frame, the up axis used, the methods and the
     number of mirrored recordings; ``meta["frame_transforms"]`` the per-recording
-    ``FrameTransform``s. ``recorded`` returns ``ds`` with only the meta added.
+    ``FrameTransform``s by recording name (a subset keeps them). ``recorded``
+    returns ``ds`` with only the meta added.
     """
     if frame not in FRAMES:
         raise ValueError(f"data.frame: expected one of {list(FRAMES)}, got {frame!r}")
@@ -248,4 +249,5 @@ def apply_frame(ds: InteractionDataset, frame: str, up_axis: str = "auto") -> In
             "method": sorted({t.method for t in transforms}), "mirrored_recordings": n_mirrored}
     logger.info("%s: recordings in the %s frame (up axis %s%s, %s)", ds.source, frame, axis,
                 " detected" if up_axis == "auto" else "", "/".join(info["method"]))
-    return replace(ds, recordings=tuple(recs), meta={**ds.meta, "frame": info, "frame_transforms": tuple(transforms)})
+    keyed = {r.name or str(i): t for i, (r, t) in enumerate(zip(recs, transforms))}
+    return replace(ds, recordings=tuple(recs), meta={**ds.meta, "frame": info, "frame_transforms": keyed})

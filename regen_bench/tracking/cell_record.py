@@ -146,6 +146,10 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
                 "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)},
                 "segmentation": prep.segmentation, "frame": ds.meta.get("frame")})
     write_json(out / "record.json", rec)
+    if ds.meta.get("frame_transforms"):  # per recording: p' = R (p - o), so a robot can map back
+        transforms = ds.meta["frame_transforms"]
+        write_json(out / "frames.json", {r.name: transforms[r.name].to_dict() for r in ds.recordings
+                                         if r.name in transforms})
     write_csv(out / "metrics.csv", pd.DataFrame(rows["metrics"], columns=METRIC_COLUMNS))
     write_csv(out / "per_class.csv", pd.DataFrame(rows["per_class"]))
     write_csv(out / "confusion.csv", pd.DataFrame(rows["confusion"]))
