@@ -43,6 +43,10 @@ def load_prepared(spec: CellSpec):
                   segment_source=spec.segment_source)
     if spec.zcv_threshold is not None:
         kwargs["zcv_threshold"] = float(spec.zcv_threshold)
+    seg_cfg = spec.extra.get("config", {}).get("segmentation", {})
+    for key in ("zcv_method", "label_file"):  # segmentation.zcv_method / segmentation.label_file
+        if seg_cfg.get(key) is not None:
+            kwargs[key] = seg_cfg[key]
     for key in ("observed_dofs", "controlled_dofs"):  # DOF names or indices to keep (null: all)
         if spec.data.get(key) is not None:
             kwargs[key] = list(spec.data[key])
