@@ -21,12 +21,12 @@ def test_default_set_shapes_and_balance():
         assert r.group is not None
 
 
-def test_generation_is_deterministic():
-    # speed (192 recordings, target <= 2 s) is measured by `python -m regen_bench.bench synth`, not here
+def test_generation_is_deterministic():  # its speed: python -m regen_bench.bench datagen
     a = generate_synthetic(seed=3, n_recordings=192)
     b = generate_synthetic(seed=3, n_recordings=16)
     assert a.recordings[5].observed.tobytes() == b.recordings[5].observed.tobytes()
-    assert a.recordings[:16] and a.fingerprint() != synthetic().fingerprint()
+    assert [r.observed.tobytes() for r in a.recordings[:16]] == [r.observed.tobytes() for r in b.recordings]
+    assert a.fingerprint() != synthetic().fingerprint()
     assert generate_synthetic(seed=3, n_recordings=16).fingerprint() == b.fingerprint()
 
 
