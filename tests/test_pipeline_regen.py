@@ -38,7 +38,14 @@ def _hold_mse(prep):
                                          for i in prep.test_idx])))
 
 
-def test_raw_bip_with_optimal_classification_beats_holding_still(prep):
+@pytest.fixture(scope="module")
+def prep_recorded():
+    limit_threads(1)
+    ds = load_dataset("synthetic", seed=0, n_recordings=96, frame="recorded")
+    return prepare_dataset(ds, setting="seg", seed=0)
+
+
+def _optimal_bip_mse(prep) -> float:
     lib, *_ = _library(prep, list(prep.observed), list(prep.controlled))
     pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(),
                          prep.norm_observed, prep.norm_controlled)
@@ -46,10 +53,19 @@ def test_raw_bip_with_optimal_classification_beats_holding_still(prep):
     res, _ = evaluate_pipeline(pipe, [prep.observed[i] for i in test], [prep.controlled[i] for i in test],
                                [prep.raw_controlled[i] for i in test], [prep.raw_observed[i] for i in test],
                                [prep.targets[i] for i in test], fps=prep.fps, stream=False)
-    hold = _hold_mse(prep)
     assert res["optimal"]["coverage"] == 1.0
-    # measured: 0.098 vs 0.42 (seed 0, 96 recordings; 0.02 vs 0.22 before the continuous-cycle generator)
-    assert res["optimal"]["bip_mse"] < 0.5 * hold, (res["optimal"]["bip_mse"], hold)
+    return float(res["optimal"]["bip_mse"])
+
+
+def test_raw_bip_with_optimal_classification_beats_holding_still(prep, prep_recorded):
+    # Recorded (world) coordinates: measured 0.098 vs 0.42 hold-still (seed 0, 96 recordings; 0.02 vs
+    # 0.22 with the generator before the continuous-cycle revision).
+    bip, hold = _optimal_bip_mse(prep_recorded), _hold_mse(prep_recorded)
+    assert bip < 0.5 * hold, (bip, hold)
+    # The default robot frame: measured 1.06 vs 1.63 (0.33 vs 0.81 with the previous generator): the
+    # anchored BIP still beats holding still, by a smaller margin on the longer, jittered cycles.
+    bip, hold = _optimal_bip_mse(prep), _hold_mse(prep)
+    assert bip < 0.8 * hold, (bip, hold)
 
 
 def test_streaming_equals_batch_step_by_step(prep):
