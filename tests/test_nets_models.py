@@ -6,7 +6,7 @@ import torch
 
 from regen_bench.nets import RWAE, Classifier, load_model, save_model
 from regen_bench.nets.io import sidecar_path
-from regen_bench.nets.rwae import _EncoderRecurrence, make_dropout_mask, run_encoder_reference
+from regen_bench.nets.layers import make_dropout_mask, run_encoder_recurrence, run_encoder_reference
 
 torch.set_num_threads(1)
 
@@ -120,7 +120,7 @@ def test_fused_recurrence_matches_autograd_reference(drop):
     eps = torch.randn(T, N, Z, dtype=torch.double, generator=g)
     torch.manual_seed(1)
     dm = make_dropout_mask((T, N, H), 0.3, torch.double, "cpu") if drop else None
-    fused = _EncoderRecurrence.apply(*args, eps, dm if drop else args[0].new_empty(0))
+    fused = run_encoder_recurrence(*args, eps, dm)
     ref = run_encoder_reference(*args, eps, dm)
     torch.testing.assert_close(fused, ref)
     w = torch.randn(T, N, Z, dtype=torch.double, generator=g)
@@ -129,7 +129,7 @@ def test_fused_recurrence_matches_autograd_reference(drop):
     for a, b in zip(gf, gr):
         torch.testing.assert_close(a, b)
     assert torch.autograd.gradcheck(
-        lambda *a: _EncoderRecurrence.apply(*a, eps, dm if drop else a[0].new_empty(0)), args)
+        lambda *a: run_encoder_recurrence(*a, eps, dm), args)
 
 
 def test_whole_model_fused_and_reference_give_same_loss_and_grads():

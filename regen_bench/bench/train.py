@@ -29,7 +29,7 @@ import torch.nn.functional as F
 from regen_bench.nets.classifier import Classifier
 from regen_bench.nets.losses import (combine_losses, compute_mmd_per_step,
                                      compute_recon_per_frame, compute_weighted_cel_per_frame)
-from regen_bench.nets import rwae as rwae_mod
+from regen_bench.nets import layers as rwae_mod
 from regen_bench.nets.rwae import RWAE, SIGMA_FLOOR
 from regen_bench.nets.train import (NetParams, SequenceSet, TrainConfig, evaluate_classifier,
                                     evaluate_rwae, train_classifier, train_rwae)

@@ -13,7 +13,8 @@ import torch
 import torch.nn as nn
 
 from .losses import combine_losses, compute_weighted_cel_per_frame
-from .rwae import FastDropout, _eval_mode, to_time_major
+from .layers import FastDropout
+from .rwae import _eval_mode, to_time_major
 
 __all__ = ["Classifier"]
 

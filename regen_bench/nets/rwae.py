@@ -22,7 +22,7 @@ step t uses frames <= t only, so :meth:`RWAE.step` (online) and
 
 Speed: the sampled ``z_{t-1}`` feeding the encoder forces a loop over time.
 Only that loop is sequential; it is a hand-written forward/backward
-(:class:`_EncoderRecurrence`) over preallocated buffers with no autograd
+(:class:`~regen_bench.nets.layers.EncoderRecurrence`) over preallocated buffers with no autograd
 bookkeeping per step, the ``x_t`` half of the first encoder layer is one
 matmul for all steps before the loop, and the prior, head, decoder and
 losses run vectorised over time after it. :func:`run_encoder_reference` is
@@ -36,154 +36,18 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .layers import (SIGMA_FLOOR, FastDropout, make_dropout_mask, run_encoder_recurrence,
+                     run_encoder_reference)
 from .losses import (combine_losses, compute_mmd_per_step,
                      compute_recon_per_frame, compute_weighted_cel_per_frame)
 
-__all__ = ["RWAE", "run_encoder_reference", "make_dropout_mask", "FastDropout", "SIGMA_FLOOR"]
-
-SIGMA_FLOOR = 1e-4
-#: Use :func:`make_dropout_mask`'s integer-slicing RNG on the CPU (False:
-#: ``bernoulli_``; kept switchable for the benchmark's ablation).
-FAST_CPU_DROPOUT = True
-
-
-def make_dropout_mask(shape, p: float, dtype: torch.dtype, device) -> torch.Tensor:
-    """Inverted-dropout mask ``(*shape)``: 0 with probability ~p, else 1 / keep.
-
-    On the CPU the mask comes from 16-bit slices of 64-bit random integers
-    (4 draws per generator call): about 4x cheaper than ``bernoulli_``, which
-    dominated the step's RNG cost. p is quantised to 1/65536 and the scale
-    uses the quantised keep probability, so the mask's mean is exactly 1.
-    """
-    keep = 1.0 - p
-    dev = torch.device(device)
-    if dev.type != "cpu" or not FAST_CPU_DROPOUT:
-        return torch.empty(shape, dtype=dtype, device=dev).bernoulli_(keep).div_(keep)
-    n = 1
-    for s in shape:
-        n *= int(s)
-    thr = int(round(keep * 65536))
-    bits = torch.empty((n + 3) // 4, dtype=torch.int64).random_(-2 ** 63, 2 ** 63 - 1)
-    u16 = bits.view(torch.int16)[:n].view(shape)
-    return (u16 < thr - 32768).to(dtype).mul_(65536.0 / thr)
-
-
-class FastDropout(nn.Module):
-    """Drop-in ``nn.Dropout`` using :func:`make_dropout_mask` (same semantics)."""
-
-    def __init__(self, p: float):
-        super().__init__()
-        self.p = float(p)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if not self.training or self.p == 0.0:
-            return x
-        return x * make_dropout_mask(x.shape, self.p, x.dtype, x.device)
-
-    def extra_repr(self) -> str:
-        return f"p={self.p}"
+__all__ = ["RWAE", "run_encoder_reference", "make_dropout_mask", "FastDropout", "SIGMA_FLOOR",
+           "to_time_major"]
 
 
 def _mlp(n_in: int, hidden: int, n_out: int, dropout: float) -> nn.Sequential:
     return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), FastDropout(dropout),
                          nn.Linear(hidden, n_out))
-
-
-class _EncoderRecurrence(torch.autograd.Function):
-    """z_t = mu_t + softplus(s_t) * eps_t, [mu_t, s_t] = W2 (m_t * tanh(pre_t + Wz z_{t-1})) + b2.
-
-    Inputs (time-major): pre ``(T, N, H)`` (= W_x x_t + b1, for all t),
-    wz ``(H, D_z)``, w2 ``(2 D_z, H)``, b2 ``(2 D_z,)``, eps ``(T, N, D_z)``,
-    dmask ``(T, N, H)`` (inverted-dropout mask) or an empty tensor for none.
-    Output z ``(T, N, D_z)``.
-
-    The backward pass is BPTT by hand: per step only the two small matmuls
-    that carry the gradient to z_{t-1}; the weight gradients are single large
-    matmuls over all steps after the loop.
-    """
-
-    @staticmethod
-    def forward(ctx, pre, wz, w2, b2, eps, dmask):
-        n_steps, n_seq, hidden = pre.shape
-        d_z = wz.shape[1]
-        has_drop = dmask.numel() > 0
-        wz_t = wz.t()
-        w_mu_t, w_s_t = w2[:d_z].t(), w2[d_z:].t()
-        b_mu, b_s = b2[:d_z], b2[d_z:]
-        th = pre.new_empty(n_steps, n_seq, hidden)   # tanh hidden
-        hm = pre.new_empty(n_steps, n_seq, hidden) if has_drop else th  # after dropout
-        mu = pre.new_empty(n_steps, n_seq, d_z)
-        s = pre.new_empty(n_steps, n_seq, d_z)       # separate buffers: contiguous softplus
-        z = pre.new_empty(n_steps, n_seq, d_z)
-        z_prev = pre.new_zeros(n_seq, d_z)
-        for t in range(n_steps):
-            h_t = th[t]
-            torch.addmm(pre[t], z_prev, wz_t, out=h_t)
-            h_t.tanh_()
-            if has_drop:
-                h_t = torch.mul(h_t, dmask[t], out=hm[t])
-            torch.addmm(b_mu, h_t, w_mu_t, out=mu[t])
-            torch.addmm(b_s, h_t, w_s_t, out=s[t])
-            sigma = F.softplus(s[t]).add_(SIGMA_FLOOR)
-            torch.addcmul(mu[t], sigma, eps[t], out=z[t])
-            z_prev = z[t]
-        # d z / d s = eps * sigmoid(s); stored as [1, eps*sigmoid(s)] so the
-        # backward step builds d o_t with a single broadcast multiply.
-        dz_do = torch.ones(n_steps, n_seq, 2, d_z, dtype=pre.dtype, device=pre.device)
-        torch.mul(eps, torch.sigmoid(s), out=dz_do[:, :, 1])
-        gate = 1.0 - th * th   # d tanh
-        if has_drop:
-            gate.mul_(dmask)
-        ctx.save_for_backward(wz, w2, z, hm, gate, dz_do)
-        return z
-
-    @staticmethod
-    def backward(ctx, grad_z):
-        wz, w2, z, hm, gate, dz_do = ctx.saved_tensors
-        n_steps, n_seq, d_z = z.shape
-        hidden = hm.shape[2]
-        grad_z = grad_z.contiguous()
-        g_o = grad_z.new_empty(n_steps, n_seq, 2, d_z)
-        g_pre = grad_z.new_empty(n_steps, n_seq, hidden)
-        g_next = None
-        for t in range(n_steps - 1, -1, -1):
-            gz = grad_z[t] if g_next is None else grad_z[t] + g_next
-            g_o_t = g_o[t]
-            torch.mul(gz.unsqueeze(1), dz_do[t], out=g_o_t)
-            g_h = torch.mm(g_o_t.view(n_seq, 2 * d_z), w2)
-            torch.mul(g_h, gate[t], out=g_pre[t])
-            if t > 0:
-                g_next = torch.mm(g_pre[t], wz)
-        g_o2 = g_o.view(n_steps * n_seq, 2 * d_z)
-        g_w2 = g_o2.t().mm(hm.view(n_steps * n_seq, hidden))
-        g_b2 = g_o2.sum(0)
-        g_wz = None
-        if ctx.needs_input_grad[1] and n_steps > 1:
-            g_wz = g_pre[1:].reshape(-1, hidden).t().mm(z[:-1].reshape(-1, d_z))
-        elif ctx.needs_input_grad[1]:
-            g_wz = torch.zeros_like(wz)
-        return g_pre, g_wz, g_w2, g_b2, None, None
-
-
-def run_encoder_reference(pre: torch.Tensor, wz: torch.Tensor, w2: torch.Tensor,
-                          b2: torch.Tensor, eps: torch.Tensor,
-                          dmask: torch.Tensor | None) -> torch.Tensor:
-    """Plain-autograd version of :class:`_EncoderRecurrence` (same signature).
-
-    pre ``(T, N, H)``; returns z ``(T, N, D_z)``. Used by tests and as a
-    fallback when a second derivative is needed.
-    """
-    d_z = wz.shape[1]
-    z_prev = pre.new_zeros(pre.shape[1], d_z)
-    out = []
-    for t in range(pre.shape[0]):
-        h = torch.tanh(pre[t] + z_prev @ wz.t())
-        if dmask is not None:
-            h = h * dmask[t]
-        o = h @ w2.t() + b2
-        z_prev = o[:, :d_z] + (F.softplus(o[:, d_z:]) + SIGMA_FLOOR) * eps[t]
-        out.append(z_prev)
-    return torch.stack(out)
 
 
 def to_time_major(a, width: int, name: str, device) -> tuple[torch.Tensor, bool]:
@@ -250,9 +114,8 @@ class RWAE(nn.Module):
         else:
             eps = pre.new_zeros(n_steps, n_seq, self.latent_dim)
         if self.use_fused:
-            return _EncoderRecurrence.apply(pre, self.enc_z.weight, self.enc_out.weight,
-                                            self.enc_out.bias, eps,
-                                            dmask if drop else pre.new_empty(0))
+            return run_encoder_recurrence(pre, self.enc_z.weight, self.enc_out.weight,
+                                          self.enc_out.bias, eps, dmask)
         return run_encoder_reference(pre, self.enc_z.weight, self.enc_out.weight,
                                      self.enc_out.bias, eps, dmask)
 
@@ -390,7 +253,7 @@ class RWAE(nn.Module):
         if x.shape != (self.n_dofs,):
             raise ValueError(f"x_t must be ({self.n_dofs},); got {tuple(x.shape)}")
         with torch.inference_mode():
-            # Same ops as the loop body of _EncoderRecurrence (eval: no dropout, eps = 0).
+            # Same ops as the loop body of EncoderRecurrence (eval: no dropout, eps = 0).
             h = torch.addmm(self.enc_x(x.unsqueeze(0)), state.unsqueeze(0), self.enc_z.weight.t())
             h = torch.tanh(h)
             o = torch.addmm(self.enc_out.bias, h, self.enc_out.weight.t())

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .train import SequenceSet
+from .data import SequenceSet
 
 __all__ = ["make_toy_set"]
 

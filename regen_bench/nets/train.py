@@ -13,7 +13,6 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 import torch
@@ -21,6 +20,7 @@ import torch.nn as nn
 from tqdm.auto import tqdm
 
 from .classifier import Classifier
+from .data import DeviceSet, SequenceSet, check_targets, check_weights
 from .rwae import RWAE
 
 __all__ = [
@@ -43,92 +43,6 @@ log = logging.getLogger(__name__)
 # (200 sequences: 37 ms instead of 159 ms in one chunk of 256) and estimate the
 # MMD on the same sample size as training does.
 EVAL_CHUNK = 40
-
-
-# --------------------------------------------------------------------- data
-@dataclass(frozen=True)
-class SequenceSet:
-    """Padded sequences with a validity mask and optional per-frame targets.
-
-    x: ``(n_seq, T_max, D)`` float32; mask: ``(n_seq, T_max)`` bool (True =
-    real frame); targets: ``(n_seq, T_max)`` int64 class per frame or None
-    (any value on padded frames). Padded frames never reach a loss; the
-    recurrence is causal, so trailing padding never changes valid outputs.
-    """
-
-    x: np.ndarray
-    mask: np.ndarray
-    targets: np.ndarray | None = None
-
-    def __post_init__(self):
-        x = np.asarray(self.x)
-        mask = np.asarray(self.mask)
-        if x.ndim != 3:
-            raise ValueError(f"SequenceSet.x must be (n_seq, T_max, D); got shape {x.shape}")
-        if mask.shape != x.shape[:2]:
-            raise ValueError(f"SequenceSet.mask must be {x.shape[:2]} (n_seq, T_max); got "
-                             f"{mask.shape}")
-        mask = mask.astype(bool)
-        x = np.where(mask[..., None], x, 0.0).astype(np.float32)  # padding content is irrelevant
-        if not np.isfinite(x).all():
-            raise ValueError("SequenceSet.x has non-finite values on unmasked frames")
-        object.__setattr__(self, "x", x)
-        object.__setattr__(self, "mask", mask)
-        if self.targets is not None:
-            t = np.asarray(self.targets)
-            if t.shape != mask.shape:
-                raise ValueError(f"SequenceSet.targets must be {mask.shape}; got {t.shape}")
-            t = np.where(mask, t, 0).astype(np.int64)
-            if (t < 0).any():
-                raise ValueError("SequenceSet.targets has negative classes on unmasked frames")
-            object.__setattr__(self, "targets", t)
-
-    @classmethod
-    def from_sequences(cls, xs: Sequence[np.ndarray],
-                       targets: Sequence[np.ndarray] | None = None) -> "SequenceSet":
-        """Pad a list of ``(n_steps_i, D)`` arrays (and ``(n_steps_i,)`` targets)."""
-        if len(xs) == 0:
-            raise ValueError("from_sequences: no sequences given")
-        d = np.asarray(xs[0]).shape[1]
-        t_max = max(len(s) for s in xs)
-        x = np.zeros((len(xs), t_max, d), np.float32)
-        mask = np.zeros((len(xs), t_max), bool)
-        y = None if targets is None else np.zeros((len(xs), t_max), np.int64)
-        for i, s in enumerate(xs):
-            s = np.asarray(s)
-            if s.ndim != 2 or s.shape[1] != d:
-                raise ValueError(f"from_sequences: sequence {i} has shape {s.shape}, expected "
-                                 f"(n_steps, {d})")
-            x[i, :len(s)] = s
-            mask[i, :len(s)] = True
-            if y is not None:
-                ti = np.asarray(targets[i])
-                if ti.shape != (len(s),):
-                    raise ValueError(f"from_sequences: targets {i} has shape {ti.shape}, "
-                                     f"expected ({len(s)},)")
-                y[i, :len(s)] = ti
-        return cls(x, mask, y)
-
-    @property
-    def n_seq(self) -> int:
-        return int(self.x.shape[0])
-
-    @property
-    def n_dofs(self) -> int:
-        return int(self.x.shape[2])
-
-    @property
-    def lengths(self) -> np.ndarray:
-        """``(n_seq,)`` index of the last valid frame + 1 (0 for empty rows)."""
-        any_valid = self.mask.any(1)
-        last = self.mask.shape[1] - np.argmax(self.mask[:, ::-1], axis=1)
-        return np.where(any_valid, last, 0)
-
-    def subset(self, index) -> "SequenceSet":
-        """Rows ``index`` (array of ints or bool mask) as a new set."""
-        idx = np.asarray(index)
-        return SequenceSet(self.x[idx], self.mask[idx],
-                           None if self.targets is None else self.targets[idx])
 
 
 # ------------------------------------------------------------------- config
@@ -211,56 +125,11 @@ def resolve_device(device: str | torch.device) -> torch.device:
     return dev
 
 
-# ------------------------------------------------------------------ helpers
 _TERMS = ("loss", "recon", "mmd", "cel")
 
 
-class _DeviceSet:
-    """A SequenceSet as time-major tensors on a device."""
-
-    def __init__(self, data: SequenceSet, device: torch.device, need_targets: bool):
-        if need_targets and data.targets is None:
-            raise ValueError("this model needs per-frame targets; SequenceSet.targets is None")
-        self.x = torch.from_numpy(np.ascontiguousarray(data.x.transpose(1, 0, 2))).to(device)
-        self.mask = torch.from_numpy(np.ascontiguousarray(data.mask.T)).to(device)
-        self.y = None
-        if need_targets:
-            self.y = torch.from_numpy(np.ascontiguousarray(data.targets.T)).to(device)
-        self.lengths = data.lengths
-        self.n = data.n_seq
-
-    def batch(self, idx: np.ndarray):
-        t = int(self.lengths[idx].max()) if len(idx) else 0
-        t = max(t, 1)
-        ii = torch.from_numpy(idx).to(self.x.device)
-        xb = self.x[:t].index_select(1, ii)
-        mb = self.mask[:t].index_select(1, ii)
-        yb = None if self.y is None else self.y[:t].index_select(1, ii)
-        return xb, mb, yb
-
-
-def _check_weights(class_weights, n_classes: int, device) -> torch.Tensor | None:
-    if class_weights is None:
-        return None
-    w = np.asarray(class_weights, dtype=np.float32)
-    if w.shape != (n_classes,) or not np.isfinite(w).all() or (w < 0).any():
-        raise ValueError(f"class_weights must be ({n_classes},) finite and >= 0; got shape "
-                         f"{w.shape}")
-    return torch.from_numpy(w).to(device)
-
-
-def _check_targets(data: SequenceSet | None, n_classes: int, name: str) -> None:
-    if data is None:
-        return
-    if data.targets is None:
-        raise ValueError(f"{name}.targets is None but n_classes={n_classes} needs targets")
-    hi = int(data.targets[data.mask].max()) if data.mask.any() else 0
-    if hi >= n_classes:
-        raise ValueError(f"{name}.targets has class {hi} >= n_classes={n_classes}")
-
-
 @torch.no_grad()
-def _evaluate(model: nn.Module, ds: _DeviceSet, weights, seed: int = 0,
+def _evaluate(model: nn.Module, ds: DeviceSet, weights, seed: int = 0,
               chunk: int = EVAL_CHUNK) -> dict[str, float]:
     """Deterministic pass (eval mode; RWAE: z = mu, seeded prior samples)."""
     was = model.training
@@ -296,8 +165,8 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
     t0 = time.perf_counter()
     if isinstance(model, RWAE):
         model.compile_kernels = bool(cfg.compile)
-    tr = _DeviceSet(train, dev, need_targets)
-    va = None if val is None else _DeviceSet(val, dev, need_targets)
+    tr = DeviceSet(train, dev, need_targets)
+    va = None if val is None else DeviceSet(val, dev, need_targets)
     opt = torch.optim.Adam(model.parameters(), lr=lr, **_adam_kwargs(dev))
     shuffle = np.random.default_rng(cfg.seed + 1)  # explicit, independent of torch's stream
     history: list[dict] = []
@@ -410,10 +279,10 @@ def train_rwae(train: SequenceSet, val: SequenceSet | None, params: NetParams = 
     if n_classes < 0 or n_classes == 1:
         raise ValueError(f"n_classes must be 0 (plain RWAE) or >= 2; got {n_classes}")
     if n_classes:
-        _check_targets(train, n_classes, "train")
-        _check_targets(val, n_classes, "val")
+        check_targets(train, n_classes, "train")
+        check_targets(val, n_classes, "val")
     dev = resolve_device(cfg.device)
-    weights = _check_weights(class_weights, n_classes, dev) if n_classes else None
+    weights = check_weights(class_weights, n_classes, dev) if n_classes else None
     with _fork_rng(dev):
         torch.manual_seed(cfg.seed)
         model = RWAE(train.n_dofs, params.latent_dim, params.hidden, n_classes, params.dropout,
@@ -433,10 +302,10 @@ def train_classifier(train: SequenceSet, val: SequenceSet | None, params: NetPar
     _validate_common(train, val, cfg)
     if n_classes < 2:
         raise ValueError(f"n_classes must be >= 2; got {n_classes}")
-    _check_targets(train, n_classes, "train")
-    _check_targets(val, n_classes, "val")
+    check_targets(train, n_classes, "train")
+    check_targets(val, n_classes, "val")
     dev = resolve_device(cfg.device)
-    weights = _check_weights(class_weights, n_classes, dev)
+    weights = check_weights(class_weights, n_classes, dev)
     with _fork_rng(dev):
         torch.manual_seed(cfg.seed)
         model = Classifier(train.n_dofs, n_classes, params.hidden, params.dropout).to(dev)
@@ -460,9 +329,9 @@ def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None,
         raise ValueError(f"data has {data.n_dofs} DOFs, the model expects {model.n_dofs}")
     dev = next(model.parameters()).device
     if model.n_classes:
-        _check_targets(data, model.n_classes, "data")
-    weights = _check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
-    ev = _evaluate(model, _DeviceSet(data, dev, model.n_classes > 0), weights, chunk=batch_size)
+        check_targets(data, model.n_classes, "data")
+    weights = check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
+    ev = _evaluate(model, DeviceSet(data, dev, model.n_classes > 0), weights, chunk=batch_size)
     return {"loss": ev["loss"], "recon_mse": ev["recon"], "mmd": ev["mmd"], "cel": ev["cel"],
             "accuracy": ev["accuracy"]}
 
@@ -474,8 +343,8 @@ def evaluate_classifier(model: Classifier, data: SequenceSet, class_weights=None
         raise ValueError(f"evaluate_classifier expects a Classifier; got {type(model).__name__}")
     if data.n_dofs != model.n_dofs:
         raise ValueError(f"data has {data.n_dofs} DOFs, the model expects {model.n_dofs}")
-    _check_targets(data, model.n_classes, "data")
+    check_targets(data, model.n_classes, "data")
     dev = next(model.parameters()).device
-    weights = _check_weights(class_weights, model.n_classes, dev)
-    ev = _evaluate(model, _DeviceSet(data, dev, True), weights, chunk=batch_size)
+    weights = check_weights(class_weights, model.n_classes, dev)
+    ev = _evaluate(model, DeviceSet(data, dev, True), weights, chunk=batch_size)
     return {"loss": ev["loss"], "cel": ev["cel"], "accuracy": ev["accuracy"]}
