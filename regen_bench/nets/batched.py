@@ -1,0 +1,236 @@
+"""Stacked members: M networks of one kind evaluated in the same batched ops.
+
+A member is one solo model (:class:`~regen_bench.nets.rwae.RWAE` or
+:class:`~regen_bench.nets.classifier.Classifier`) whose parameters are
+stacked along a leading member dimension; every linear layer becomes one
+``baddbmm`` over members and the encoder recurrence runs all members in the
+same per-step matmuls (:class:`~regen_bench.nets.layers.EncoderRecurrence`).
+Batches are time-major with a member axis: x ``(T, M, N, D)``, mask
+``(T, M, N)``; each member's own batch sits in ``[:T_j, j, :N_j]`` and the
+rest is padding (masked out of every loss term).
+
+Latent sizes: members with ``D_z < D_max`` are padded with exactly inert
+units. Their weights in and out are zero (:func:`pad_params`), their
+encoder and prior noise is zero, so the padded z and prior samples are 0;
+the decoder, prior, head and recurrence read them through zero columns, so
+they change no output and get zero gradients (Adam then leaves them at
+zero), and they add 0 to every squared distance of the MMD. The IMQ
+constants use each member's own D_z: ``C/(C + d) = c/(c + d/f)`` with
+``C = f c``, so the MMD runs on samples scaled by ``1/sqrt(f)`` with the
+raw constants (f = 2 D_z with ``mmd_scale_by_dim``, else 1).
+
+Randomness: each member draws its dropout masks and noise from its own
+``torch.Generator`` in the order, and with the shapes, that the solo model
+draws them from torch's global stream, so member j of a batch computes what
+the model trained alone computes (up to float rounding).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from .layers import SIGMA_FLOOR, make_dropout_mask, run_encoder_recurrence
+from .losses import compute_mmd_per_step, compute_recon_per_frame, compute_weighted_cel_per_frame
+
+__all__ = ["pad_params", "unpad_params", "draw_noise", "compute_member_losses"]
+
+# parameter -> (axis, layout) of its latent axis: "z" = D_z, "two" = [mu | s],
+# "dec" = the decoder input [z_t | z_{t-1} | CL(z_t)]
+_LATENT_AXES = {"enc_z.weight": (1, "z"), "enc_out.weight": (0, "two"), "enc_out.bias": (0, "two"),
+                "prior.0.weight": (1, "z"), "prior.3.weight": (0, "two"), "prior.3.bias": (0, "two"),
+                "head.0.weight": (1, "z"), "decoder.0.weight": (1, "dec")}
+
+
+def _latent_index(layout: str, d_z: int, d_max: int, n_classes: int) -> torch.Tensor:
+    """Positions of a member's ``D_z``-sized axis inside the padded ``D_max`` axis."""
+    z = torch.arange(d_z)
+    if layout == "z":
+        return z
+    if layout == "two":
+        return torch.cat([z, d_max + z])
+    return torch.cat([z, d_max + z, 2 * d_max + torch.arange(n_classes)])
+
+
+def pad_params(state: dict, d_z: int, d_max: int, n_classes: int = 0) -> dict:
+    """A solo state dict -> the same tensors with latent axes zero-padded to ``d_max``.
+
+    d_z = d_max (and every classifier state) returns clones of the tensors.
+    """
+    out = {}
+    for name, w in state.items():
+        spec = _LATENT_AXES.get(name)
+        if spec is None or d_z == d_max:
+            out[name] = w.detach().clone()
+            continue
+        axis, layout = spec
+        idx = _latent_index(layout, d_z, d_max, n_classes).to(w.device)
+        shape = list(w.shape)
+        shape[axis] = {"z": d_max, "two": 2 * d_max, "dec": 2 * d_max + n_classes}[layout]
+        padded = w.new_zeros(shape)
+        out[name] = padded.index_copy_(axis, idx, w.detach())
+    return out
+
+
+def unpad_params(padded: dict, d_z: int, d_max: int, n_classes: int = 0) -> dict:
+    """Inverse of :func:`pad_params`: the member's own ``D_z``-sized tensors (copies)."""
+    out = {}
+    for name, w in padded.items():
+        spec = _LATENT_AXES.get(name)
+        if spec is None or d_z == d_max:
+            out[name] = w.detach().clone()
+            continue
+        axis, layout = spec
+        out[name] = w.detach().index_select(axis, _latent_index(layout, d_z, d_max,
+                                                                n_classes).to(w.device))
+    return out
+
+
+def _place(blocks, t_max: int, n_max: int, width: int, fill: float, like: torch.Tensor):
+    """Per-member ``(T_j, N_j, w_j)`` blocks -> ``(T, M, N, width)``, ``fill`` elsewhere."""
+    out = like.new_full((t_max, len(blocks), n_max, width), fill)
+    for j, b in enumerate(blocks):
+        if b is not None:
+            out[:b.shape[0], j, :b.shape[1], :b.shape[2]] = b
+    return out
+
+
+def draw_noise(members, sizes, dims: dict, training: bool, gens, like: torch.Tensor) -> dict:
+    """Dropout masks and Gaussian noise of one forward pass, per member from its generator.
+
+    members: per member ``(dropout p, D_z)`` (D_z ignored for the classifier);
+    sizes: per member its batch ``(T_j, N_j)``; dims: ``kind`` ("rwae" or
+    "classifier"), ``hidden``, ``n_dofs``, ``n_classes``, ``d_max``. The draw
+    order is the solo model's: RWAE [enc mask], eps, [prior mask], eps_p,
+    [head mask], [decoder mask]; classifier [input mask], [output mask].
+    Training off: the RWAE draws only eps_p (from the evaluation generators
+    ``gens``), the classifier nothing. Returns name -> ``(T, M, N, width)`` or None.
+    """
+    t_max = max(s[0] for s in sizes)
+    n_max = max(s[1] for s in sizes)
+    h, dt, dev = dims["hidden"], like.dtype, like.device
+    if dims["kind"] == "classifier":
+        names = (("in", dims["n_dofs"]), ("out", h))
+        if not training or not any(p > 0 for p, _ in members):
+            return {}
+        got = {n: [] for n, _ in names}
+        for (p, _), (t, n), g in zip(members, sizes, gens):
+            for name, w in names:
+                got[name].append(make_dropout_mask((t, n, w), p, dt, dev, g) if p > 0 else None)
+        return {name: _place(got[name], t_max, n_max, w, 1.0, like) for name, w in names}
+    seq = [("enc", "mask"), ("eps", "z"), ("prior", "mask"), ("eps_p", "z")]
+    if dims["n_classes"]:
+        seq.append(("head", "mask"))
+    seq.append(("dec", "mask"))
+    got = {name: [] for name, _ in seq}
+    for (p, d_z), (t, n), g in zip(members, sizes, gens):
+        for name, what in seq:
+            if what == "z" and (training or name == "eps_p"):
+                got[name].append(torch.randn(t, n, d_z, dtype=dt, device=dev, generator=g))
+            elif what == "mask" and training and p > 0:
+                got[name].append(make_dropout_mask((t, n, h), p, dt, dev, g))
+            else:
+                got[name].append(None)
+    out = {}
+    for name, what in seq:
+        if all(b is None for b in got[name]):
+            out[name] = None
+        else:
+            out[name] = _place(got[name], t_max, n_max, dims["d_max"] if what == "z" else h,
+                               0.0 if what == "z" else 1.0, like)
+    return out
+
+
+def _linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Per-member linear layer: x ``(T, M, N, I)``, w ``(M, O, I)``, b ``(M, O)`` -> ``(T, M, N, O)``."""
+    t, m, n, i = x.shape
+    xm = x.transpose(0, 1).reshape(m, t * n, i)
+    return torch.baddbmm(b.unsqueeze(1), xm, w.transpose(1, 2)).view(m, t, n, -1).transpose(0, 1)
+
+
+def _mlp(x, p: dict, prefix: str, mask):
+    """``Linear -> ReLU -> Dropout -> Linear`` of the stacked ``prefix`` MLP."""
+    h = F.relu(_linear(x, p[f"{prefix}.0.weight"], p[f"{prefix}.0.bias"]))
+    if mask is not None:
+        h = h * mask
+    return _linear(h, p[f"{prefix}.3.weight"], p[f"{prefix}.3.bias"])
+
+
+def _rwae_forward(p: dict, x, noise: dict, d_max: int) -> dict:
+    """Stacked :meth:`RWAE.forward_tm`: z, z_prior ``(T, M, N, D_max)``, x_hat, logits."""
+    pre = _linear(x, p["enc_x.weight"], p["enc_x.bias"])
+    eps = noise["eps"]
+    if eps is None:
+        eps = pre.new_zeros(pre.shape[:3] + (d_max,))
+    z = run_encoder_recurrence(pre, p["enc_z.weight"], p["enc_out.weight"], p["enc_out.bias"],
+                               eps, noise["enc"])
+    z_prev = torch.cat([torch.zeros_like(z[:1]), z[:-1]], dim=0)
+    mu_p, s_p = _mlp(z_prev, p, "prior", noise["prior"]).split(d_max, dim=-1)
+    z_prior = mu_p + (F.softplus(s_p) + SIGMA_FLOOR) * noise["eps_p"]
+    parts = [z, z_prev]
+    out = {"z": z, "z_prior": z_prior}
+    if "head.0.weight" in p:
+        out["logits"] = _mlp(z, p, "head", noise.get("head"))
+        parts.append(torch.softmax(out["logits"], dim=-1))
+    out["x_hat"] = _mlp(torch.cat(parts, dim=-1), p, "decoder", noise["dec"])
+    return out
+
+
+def _lstm_forward(p: dict, x, noise: dict) -> torch.Tensor:
+    """Stacked :meth:`Classifier.forward_tm`: logits ``(T, M, N, K)`` (gate order i, f, g, o)."""
+    if noise.get("in") is not None:
+        x = x * noise["in"]
+    gx = _linear(x, p["lstm.weight_ih_l0"], p["lstm.bias_ih_l0"] + p["lstm.bias_hh_l0"])
+    w_hh_t = p["lstm.weight_hh_l0"].transpose(1, 2)
+    t_max, m, n, _ = gx.shape
+    hid = w_hh_t.shape[1]
+    h = gx.new_zeros(m, n, hid)
+    c = gx.new_zeros(m, n, hid)
+    hs = []
+    for t in range(t_max):
+        i, f, g, o = torch.baddbmm(gx[t], h, w_hh_t).chunk(4, dim=-1)
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        h = torch.sigmoid(o) * torch.tanh(c)
+        hs.append(h)
+    hs = torch.stack(hs)
+    if noise.get("out") is not None:
+        hs = hs * noise["out"]
+    return _linear(hs, p["out.weight"], p["out.bias"])
+
+
+def compute_member_losses(kind: str, p: dict, x, mask, y, weights, noise: dict, d_max: int = 0,
+                          lam=None, mmd_factor=None) -> tuple[dict, torch.Tensor | None]:
+    """Per-member eq. 3.2 terms (RWAE, MTL) or weighted CEL (classifier), each ``(M,)``.
+
+    p: stacked parameters ``name -> (M, ...)``; x ``(T, M, N, D)``; mask
+    ``(T, M, N)`` bool; y ``(T, M, N)`` int64 or None; weights ``(K,)`` or
+    None; lam, mmd_factor ``(M,)`` (RWAE). Each term is the member's mean
+    over its valid frames, as :func:`~regen_bench.nets.losses.combine_losses`.
+    Returns (terms, logits ``(T, M, N, K)`` or None).
+    """
+    mf = mask.to(x.dtype)
+    n_valid = mf.sum((0, 2)).clamp_min(1.0)
+    zero = torch.zeros_like(mf)
+    terms = {}
+    total = torch.zeros_like(n_valid)
+    if kind == "classifier":
+        logits = _lstm_forward(p, x, noise)
+    else:
+        out = _rwae_forward(p, x, noise, d_max)
+        logits = out.get("logits")
+        recon = compute_recon_per_frame(x, out["x_hat"])
+        terms["recon"] = torch.where(mask, recon, zero).sum((0, 2)) / n_valid
+        t, m, n, _ = x.shape
+        s = mmd_factor.rsqrt().view(1, m, 1, 1)
+        mmd = compute_mmd_per_step((out["z"] * s).reshape(t * m, n, d_max),
+                                   (out["z_prior"] * s).reshape(t * m, n, d_max),
+                                   mask.reshape(t * m, n), scale_by_dim=False).view(t, m)
+        terms["mmd"] = (mf.sum(2) * mmd).sum(0) / n_valid
+        total = total + terms["recon"]
+        total = total + lam * terms["mmd"]
+    if logits is not None:
+        cel = compute_weighted_cel_per_frame(logits, y, mask, weights)
+        terms["cel"] = torch.where(mask, cel, zero).sum((0, 2)) / n_valid
+        total = total + terms["cel"]
+    terms["loss"] = total
+    return terms, logits
