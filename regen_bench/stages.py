@@ -28,7 +28,7 @@ import numpy as np
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
-           "STAGE_VERSIONS"]
+           "search_batched", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
 
@@ -117,83 +117,172 @@ def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) 
                      seed=spec.seed)
 
 
+def search_batched(spec: CellSpec) -> bool:
+    """``tuning.batched`` (default true): train a search's fits as one batch of members.
+
+    Not part of any stage key: batched and one-at-a-time fits equal each other
+    within float rounding (tests/test_nets_batched.py), like runs on different
+    thread counts, so either may fill or reuse the cache.
+    """
+    return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
+
+
+class _SearchFits:
+    """The fits of one role's search: training sets per fold, parameters, seeds, trainers."""
+
+    def __init__(self, spec: CellSpec, role: str, prep):
+        self.spec, self.role, self.prep = spec, role, prep
+        self.n_classes = len(prep.class_names)
+        self.weights = np.asarray(prep.class_weights, dtype=np.float64)
+        self.both = role in ("rwae", "mtl")
+        self._sets: dict = {}
+
+    def sequence_set(self, idx):
+        """The SequenceSet of recordings ``idx`` (None: None), built once per index set."""
+        from regen_bench.nets import SequenceSet
+
+        if idx is None:
+            return None
+        key = tuple(int(i) for i in idx)
+        if key not in self._sets:
+            xs, ys = sequences_for(self.prep, idx, self.both)
+            self._sets[key] = SequenceSet.from_sequences(xs, ys)
+        return self._sets[key]
+
+    def net_params(self, params: dict):
+        from regen_bench.nets import NetParams
+
+        return NetParams(latent_dim=int(params.get("latent_dim", 16)),
+                         lam=float(params.get("lam", 1.0)), lr=float(params["lr"]),
+                         dropout=float(params["dropout"]), hidden=self.spec.hidden)
+
+    def train_config(self, seed: int, desc: str):
+        from regen_bench.nets import TrainConfig
+
+        sp = self.spec
+        return TrainConfig(epochs=sp.epochs, batch_size=sp.batch_size, patience=sp.patience,
+                           seed=seed, device=sp.device, progress=bool(sp.extra.get("progress", False)),
+                           desc=desc)
+
+    def fit(self, fits: list[tuple[dict, object, object, int, str]], batched: bool):
+        """fits: ``(params, train_idx, val_idx or None, seed, desc)``; one TrainResult each."""
+        from regen_bench.nets import Member, train_classifier, train_members, train_rwae
+
+        k = self.n_classes if self.role != "rwae" else 0
+        w = None if self.role == "rwae" else self.weights
+        if not batched:
+            train = train_classifier if self.role == "classifier" else train_rwae
+            return [train(self.sequence_set(tr), self.sequence_set(va), self.net_params(p),
+                          self.train_config(seed, desc), n_classes=k, class_weights=w)
+                    for p, tr, va, seed, desc in fits]
+        members = [Member(self.net_params(p), seed, self.sequence_set(tr), self.sequence_set(va), desc)
+                   for p, tr, va, seed, desc in fits]
+        cfg = self.train_config(0, f"{self.role} x{len(members)}")
+        kind = "classifier" if self.role == "classifier" else "rwae"
+        return train_members(kind, members, cfg, n_classes=k, class_weights=w)
+
+    def fold_fits(self, params: dict, trial_index: int):
+        sp, role = self.spec, self.role
+        return [(params, tr, va, derive_seed(sp.seed, role, "trial", trial_index, "fold", f),
+                 f"{role} trial {trial_index} fold {f}") for f, (tr, va) in enumerate(self.prep.folds)]
+
+    def trial_outcome(self, results, trial_index: int) -> dict:
+        """Fold results -> the objective's outcome (the first failing fold fails the trial)."""
+        scores = []
+        for f, res in enumerate(results):
+            if res.status != "done":
+                return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
+            scores.append(float(res.best_val_loss))
+            log.info("%s trial %d fold %d: val loss %.5f", self.role, trial_index, f, res.best_val_loss)
+        return {"value": float(np.mean(scores)), "folds": scores}
+
+
+def _run_trials(fits: _SearchFits, storage, key: str, space, batched: bool):
+    """The Optuna study of a search (one trial = the mean validation loss over the folds)."""
+    from regen_bench.tuning import run_study, run_study_batched
+
+    spec, role = fits.spec, fits.role
+    started = time.perf_counter()
+    done_trials = []
+
+    def objective(params, trial_index):
+        t_trial = time.perf_counter()
+        results = []
+        for one in fits.fold_fits(params, trial_index):  # a failing fold ends the trial
+            results.append(fits.fit([one], False)[0])
+            if results[-1].status != "done":
+                break
+        out = fits.trial_outcome(results, trial_index)
+        if out["value"] is None:
+            return out
+        done_trials.append(time.perf_counter() - t_trial)
+        mean_t = float(np.mean(done_trials))
+        eta = (spec.n_trials - trial_index - 1) * mean_t + spec.refit_seeds * mean_t / spec.n_folds
+        log.info("%s trial %d/%d: mean val loss %.5f (%.0f s); search ETA %.0f s (%.0f s so far)",
+                 role, trial_index + 1, spec.n_trials, out["value"], done_trials[-1], eta,
+                 time.perf_counter() - started)
+        return out
+
+    def batch_objective(entries):
+        t_batch = time.perf_counter()
+        flat = [f for params, idx in entries for f in fits.fold_fits(params, idx)]
+        results = fits.fit(flat, True)
+        n = spec.n_folds
+        outs = [fits.trial_outcome(results[i * n:(i + 1) * n], idx)
+                for i, (_, idx) in enumerate(entries)]
+        log.info("%s: %d trials x %d folds as %d members in %.0f s", role, len(entries), n,
+                 len(flat), time.perf_counter() - t_batch)
+        return outs
+
+    if batched:
+        return run_study_batched(storage, key, space, spec.n_trials, spec.seed, batch_objective)
+    return run_study(storage, key, space, spec.n_trials, spec.seed, objective)
+
+
+def _collect_trials(study, role: str, n_folds: int) -> list[dict]:
+    trials = []
+    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+        if "trial_index" not in t.user_attrs or t.user_attrs.get("yielded"):
+            continue
+        if t.state.name not in ("COMPLETE", "FAIL") or (t.state.name == "FAIL"
+                                                          and not t.user_attrs.get("failed_run")):
+            continue
+        trials.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "state": t.state.name,
+                       "value": t.value, "reason": t.user_attrs.get("reason", ""),
+                       "params": t.user_attrs.get("params_json", {}),
+                       "folds": [t.user_attrs[f"fold_{i}"] for i in range(n_folds)
+                                 if f"fold_{i}" in t.user_attrs]})
+    return trials
+
+
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
                      storage) -> tuple[Any, str]:
-    """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key)."""
-    from regen_bench.nets import (NetParams, SequenceSet, TrainConfig, save_model,
-                                  train_classifier, train_rwae)
-    from regen_bench.tuning import parse_space, run_study
+    """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key).
+
+    With :func:`search_batched` the folds of all free trials train as one
+    batch of members, then the refit seeds as another.
+    """
+    from regen_bench.nets import save_model
+    from regen_bench.tuning import parse_space
 
     key = search_key(spec, role, data_key, prep.fingerprint)
     space = parse_space(spec.space)
-    n_classes = len(prep.class_names)
-    weights = np.asarray(prep.class_weights, dtype=np.float64)
-    both = role in ("rwae", "mtl")
-
-    def fit(params: dict, train_idx, val_idx, seed: int, desc: str):
-        xs, ys = sequences_for(prep, train_idx, both)
-        train = SequenceSet.from_sequences(xs, ys)
-        val = None
-        if val_idx is not None:
-            vx, vy = sequences_for(prep, val_idx, both)
-            val = SequenceSet.from_sequences(vx, vy)
-        np_ = NetParams(latent_dim=int(params.get("latent_dim", 16)), lam=float(params.get("lam", 1.0)),
-                        lr=float(params["lr"]), dropout=float(params["dropout"]), hidden=spec.hidden)
-        tc = TrainConfig(epochs=spec.epochs, batch_size=spec.batch_size, patience=spec.patience,
-                         seed=seed, device=spec.device, progress=bool(spec.extra.get("progress", False)),
-                         desc=desc)
-        if role == "rwae":
-            return train_rwae(train, val, np_, tc, n_classes=0)
-        if role == "mtl":
-            return train_rwae(train, val, np_, tc, n_classes=n_classes, class_weights=weights)
-        return train_classifier(train, val, np_, tc, n_classes=n_classes, class_weights=weights)
+    fits = _SearchFits(spec, role, prep)
+    batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-
-        started = time.perf_counter()
-        done_trials = []
-
-        def objective(params, trial_index):
-            t_trial = time.perf_counter()
-            scores = []
-            for f, (tr, va) in enumerate(prep.folds):
-                res = fit(params, tr, va, derive_seed(spec.seed, role, "trial", trial_index, "fold", f),
-                          f"{role} trial {trial_index} fold {f}")
-                if res.status != "done":
-                    return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
-                scores.append(float(res.best_val_loss))
-                log.info("%s trial %d fold %d: val loss %.5f", role, trial_index, f, res.best_val_loss)
-            done_trials.append(time.perf_counter() - t_trial)
-            left = spec.n_trials - trial_index - 1
-            eta = left * float(np.mean(done_trials)) + spec.refit_seeds * float(np.mean(done_trials)) / spec.n_folds
-            log.info("%s trial %d/%d: mean val loss %.5f (%.0f s); search ETA %.0f s (%.0f s so far)", role,
-                     trial_index + 1, spec.n_trials, np.mean(scores), done_trials[-1], eta,
-                     time.perf_counter() - started)
-            return {"value": float(np.mean(scores)), "folds": scores}
-
-        study = run_study(storage, key, space, spec.n_trials, spec.seed, objective)
-        trials = []
-        for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
-            if "trial_index" not in t.user_attrs or t.user_attrs.get("yielded"):
-                continue
-            if t.state.name not in ("COMPLETE", "FAIL") or (t.state.name == "FAIL"
-                                                              and not t.user_attrs.get("failed_run")):
-                continue
-            trials.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "state": t.state.name,
-                           "value": t.value, "reason": t.user_attrs.get("reason", ""),
-                           "params": t.user_attrs.get("params_json", {}),
-                           "folds": [t.user_attrs[f"fold_{i}"] for i in range(spec.n_folds)
-                                     if f"fold_{i}" in t.user_attrs]})
+        study = _run_trials(fits, storage, key, space, batched)
+        trials = _collect_trials(study, role, spec.n_folds)
         done = [t for t in trials if t["state"] == "COMPLETE"]
         if not done:
             reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
             raise RuntimeError(f"{role} search: every trial failed ({reasons})")
         best = min(done, key=lambda t: (t["value"], t["trial"]))
+        refits = [(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
+                   f"{role} refit {s}") for s in range(spec.refit_seeds)]
         histories = []
-        for s in range(spec.refit_seeds):
-            res = fit(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
-                      f"{role} refit {s}")
+        for s, res in enumerate(fits.fit(refits, batched)):
             if res.status != "done":
                 raise RuntimeError(f"{role} refit seed {s} failed: {res.reason}")
             save_model(res.model, directory / f"model_s{s}.pt")

@@ -6,3 +6,4 @@ space:
   lam: {low: 0.0, high: 10.0, type: float}
   lr: {low: 1.0e-4, high: 1.0e-1, type: float, log: true}
   dropout: {low: 0.0, high: 0.75, type: float}
+batched: true           # train a search's fits (trials x folds, then the refit seeds) as one batch; false: one at a time

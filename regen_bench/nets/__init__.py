@@ -12,6 +12,7 @@ Plain arrays and dataclasses in and out (no Hydra)::
 
 from .classifier import Classifier
 from .io import load_model, save_model
+from .members import Member, train_members
 from .losses import IMQ_SCALES, compute_mmd, compute_mmd_per_step
 from .rwae import RWAE
 from .train import (NetParams, SequenceSet, TrainConfig, TrainResult, evaluate_classifier,
@@ -26,6 +27,8 @@ __all__ = [
     "SequenceSet",
     "train_rwae",
     "train_classifier",
+    "Member",
+    "train_members",
     "evaluate_rwae",
     "evaluate_classifier",
     "save_model",

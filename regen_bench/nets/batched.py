@@ -182,13 +182,13 @@ def _lstm_forward(p: dict, x, noise: dict) -> torch.Tensor:
         x = x * noise["in"]
     gx = _linear(x, p["lstm.weight_ih_l0"], p["lstm.bias_ih_l0"] + p["lstm.bias_hh_l0"])
     w_hh_t = p["lstm.weight_hh_l0"].transpose(1, 2)
-    t_max, m, n, _ = gx.shape
+    _, m, n, _ = gx.shape
     hid = w_hh_t.shape[1]
     h = gx.new_zeros(m, n, hid)
     c = gx.new_zeros(m, n, hid)
     hs = []
-    for t in range(t_max):
-        i, f, g, o = torch.baddbmm(gx[t], h, w_hh_t).chunk(4, dim=-1)
+    for gx_t in gx.contiguous().unbind(0):  # unbind: one backward node, not T slice copies
+        i, f, g, o = torch.baddbmm(gx_t, h, w_hh_t).chunk(4, dim=-1)
         c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
         h = torch.sigmoid(o) * torch.tanh(c)
         hs.append(h)

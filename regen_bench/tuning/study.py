@@ -24,7 +24,7 @@ from optuna.trial import TrialState
 
 from regen_bench.tuning.space import Domain, sample_params, to_distributions
 
-__all__ = ["open_storage", "run_study", "completed_trials", "TrialOutcome"]
+__all__ = ["open_storage", "run_study", "run_study_batched", "completed_trials", "TrialOutcome"]
 
 log = logging.getLogger(__name__)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -84,8 +84,9 @@ def _reap_dead(study: optuna.Study) -> None:
                 log.debug("could not reap trial %d: %s", t.number, exc)
 
 
-def _claim(study: optuna.Study, n_trials: int):
-    """Ask for a trial and bind it to the lowest free index; None when all are done."""
+def _claim(study: optuna.Study, n_trials: int, wait: bool = True):
+    """Ask for a trial and bind it to the lowest free index; None when all are done
+    (``wait=False``: also None when every remaining index is being run by others)."""
     while True:
         _reap_dead(study)
         trials = study.get_trials(deepcopy=False)
@@ -93,7 +94,7 @@ def _claim(study: optuna.Study, n_trials: int):
         running = {t.user_attrs.get("trial_index") for t in trials if t.state == TrialState.RUNNING}
         free = [i for i in range(n_trials) if i not in done and i not in running]
         if not free:
-            if len(done) >= n_trials:
+            if len(done) >= n_trials or not wait:
                 return None
             time.sleep(0.2)  # others are running the remaining indices: wait for them
             continue
@@ -141,21 +142,63 @@ def run_study(storage, study_name: str, space: tuple[Domain, ...], n_trials: int
         params = sample_params(space, seed, idx)
         log.info("%s: trial %d/%d %s", study_name, idx + 1, n_trials,
                  ", ".join(f"{k}={v:.4g}" for k, v in params.items()))
-        outcome = objective(params, idx)
-        folds = [float(v) for v in outcome.get("folds", [])]
-        for i, v in enumerate(folds):
-            trial.set_user_attr(f"fold_{i}", v)
-        trial.set_user_attr("params_json", {k: params[k] for k in sorted(params)})
-        for k, v in (outcome.get("attrs") or {}).items():
-            trial.set_user_attr(k, v)
-        value = outcome.get("value")
-        if value is None:
-            trial.set_user_attr("failed_run", True)
-            trial.set_user_attr("reason", str(outcome.get("reason", "failed")))
-            study.tell(trial, state=TrialState.FAIL)
-        else:
-            for name, dist in dists.items():
-                study._storage.set_trial_param(trial._trial_id, name,
-                                               dist.to_internal_repr(params[name]), dist)
-            study.tell(trial, float(value))
+        _record(study, trial, params, objective(params, idx), dists)
+    return study
+
+
+def _record(study: optuna.Study, trial, params: dict, outcome: dict, dists: dict) -> None:
+    """Store an objective's outcome on its trial: fold scores and attributes, then COMPLETE or FAIL."""
+    folds = [float(v) for v in outcome.get("folds", [])]
+    for i, v in enumerate(folds):
+        trial.set_user_attr(f"fold_{i}", v)
+    trial.set_user_attr("params_json", {k: params[k] for k in sorted(params)})
+    for k, v in (outcome.get("attrs") or {}).items():
+        trial.set_user_attr(k, v)
+    value = outcome.get("value")
+    if value is None:
+        trial.set_user_attr("failed_run", True)
+        trial.set_user_attr("reason", str(outcome.get("reason", "failed")))
+        study.tell(trial, state=TrialState.FAIL)
+        return
+    for name, dist in dists.items():
+        study._storage.set_trial_param(trial._trial_id, name, dist.to_internal_repr(params[name]),
+                                       dist)
+    study.tell(trial, float(value))
+
+
+def run_study_batched(storage, study_name: str, space: tuple[Domain, ...], n_trials: int,
+                      seed: int, objective: Callable[[list[tuple[dict, int]]], list[TrialOutcome]],
+                      direction: str = "minimize", max_batch: int | None = None) -> optuna.Study:
+    """:func:`run_study` with the missing trials trained together.
+
+    A batch claims (by index, as :func:`run_study`) every free index, at most
+    ``max_batch``, before it trains them: objective([(params, trial_index),
+    ...]) -> one outcome per entry, in order; each is then recorded exactly as
+    :func:`run_study` records it. Indices that other workers run are left to
+    them (this worker waits for them, as in :func:`run_study`, once it has
+    none of its own to run). A worker killed mid-batch leaves its claimed
+    trials RUNNING; the next run reaps them and trains their indices again.
+    """
+    study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
+                                load_if_exists=True)
+    dists = to_distributions(space)
+    while True:
+        claimed = _claim(study, n_trials)
+        if claimed is None:
+            break
+        batch = [claimed]
+        while max_batch is None or len(batch) < max_batch:
+            more = _claim(study, n_trials, wait=False)
+            if more is None:
+                break
+            batch.append(more)
+        entries = [(sample_params(space, seed, idx), idx) for idx, _ in batch]
+        log.info("%s: trials %s as one batch", study_name,
+                 ", ".join(f"{idx + 1}/{n_trials}" for idx, _ in batch))
+        outcomes = objective(entries)
+        if len(outcomes) != len(entries):
+            raise ValueError(f"batched objective returned {len(outcomes)} outcomes for "
+                             f"{len(entries)} trials")
+        for (params, _), (_, trial), outcome in zip(entries, batch, outcomes):
+            _record(study, trial, params, outcome, dists)
     return study
