@@ -88,3 +88,45 @@ def test_interrupted_trial_is_rerun_once(tmp_path):
     assert calls == [1, 2]
     assert sorted(completed_trials(study)) == [0, 1, 2]
     assert completed_trials(study)[1].params == sample_params(SPACE, 0, 1)
+
+
+def test_batched_study_claims_by_index_stores_folds_and_resumes_a_killed_batch(tmp_path):
+    import optuna
+
+    from regen_bench.tuning import run_study_batched
+
+    storage = open_storage(None, tmp_path / "journal.log")
+
+    class Boom(Exception):
+        pass
+
+    def dying(entries):
+        raise Boom  # the worker dies while the batch trains
+
+    try:
+        run_study_batched(storage, "s", SPACE, 4, seed=0, objective=dying, max_batch=3)
+    except Boom:
+        pass
+    study = optuna.load_study(study_name="s", storage=storage)
+    running = [t for t in study.get_trials() if t.state.name == "RUNNING"]
+    assert sorted(t.user_attrs["trial_index"] for t in running) == [0, 1, 2]  # the batch's claims
+    for t in running:  # simulate the dead worker
+        study._storage.set_trial_user_attr(t._trial_id, "pid", 2 ** 22 + 12345)
+    batches = []
+
+    def fine(entries):
+        batches.append([idx for _, idx in entries])
+        assert all(p == sample_params(SPACE, 0, idx) for p, idx in entries)
+        return [{"value": float(idx), "folds": [float(idx), 2.0 * idx]} if idx != 2
+                else {"value": None, "folds": [1.0], "reason": "fold 1: diverged"} for _, idx in entries]
+
+    study = run_study_batched(storage, "s", SPACE, 4, seed=0, objective=fine)
+    again = run_study_batched(storage, "s", SPACE, 4, seed=0, objective=fine)
+    assert batches == [[0, 1, 2, 3]]  # nothing lost, nothing run twice, nothing rerun
+    done = completed_trials(again)
+    assert sorted(done) == [0, 1, 2, 3]
+    assert done[2].state.name == "FAIL" and done[2].user_attrs["reason"] == "fold 1: diverged"
+    for idx in (0, 1, 3):
+        assert done[idx].params == sample_params(SPACE, 0, idx)
+        assert [done[idx].user_attrs[f"fold_{i}"] for i in range(2)] == [float(idx), 2.0 * idx]
+    assert len(study.get_trials()) == len(again.get_trials())
