@@ -3,6 +3,7 @@
 import csv
 import json
 
+import pytest
 import torch
 
 from regen_bench.bench import train as bench_train
@@ -12,17 +13,20 @@ torch.set_num_threads(1)
 
 def test_bench_train_writes_csv_and_json(tmp_path, capsys):
     rc = bench_train.main(["--repeats", "1", "--steps", "5", "--batch", "8", "--dofs", "6",
-                           "--latent", "3", "--hidden", "8", "--epoch-seqs", "16",
+                           "--latent", "3", "--hidden", "8", "--epoch-seqs", "16", "--members", "3",
                            "--out", str(tmp_path), "--json"])
     assert rc == 0
     rows = json.loads(capsys.readouterr().out)["train"]
-    assert [r["model"] for r in rows] == ["rwae", "mtl_rwae", "classifier"]
+    assert [(r["model"], r["members"]) for r in rows] == [
+        (k, m) for k in ("rwae", "mtl_rwae", "classifier") for m in (1, 3)]
     for r in rows:
-        assert set(r) == {"model", "batch", "steps", "dofs", "latent", "ms_per_step",
-                          "ms_per_epoch"}
-        assert r["ms_per_step"] > 0 and r["ms_per_epoch"] > 0
+        assert set(r) == {"model", "members", "batch", "steps", "dofs", "latent", "ms_per_step",
+                          "ms_per_member_step", "ms_per_epoch"}
+        assert r["ms_per_step"] > 0
+        assert r["ms_per_member_step"] == pytest.approx(r["ms_per_step"] / r["members"], abs=1e-3)
+        assert (r["ms_per_epoch"] is None) == (r["members"] > 1)
     with open(tmp_path / "train.csv") as f:
-        assert len(list(csv.DictReader(f))) == 3
+        assert len(list(csv.DictReader(f))) == 6
 
 
 def test_naive_and_fast_variants_agree_on_the_loss_without_randomness():

@@ -108,9 +108,14 @@ def test_rerun_skips_finished_cells(smoke):
     assert before == after
 
 
-def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path):
+@pytest.mark.parametrize("batched", ["true", "false"])
+def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path, batched):
+    """Killed while a batch of members trains (tuning.batched=true: both trials are claimed
+    together, so the kill lands mid-batch) or while one trial trains (false); the reference
+    records are the batched sweep's, so this also checks the two paths agree (pandas' default
+    float tolerance, rtol 1e-5)."""
     ref_tmp, _ = smoke
-    grid = ["segmentation=seg", "model=mtl_rwae,cl"]  # command-line sweeps override the file's
+    grid = ["segmentation=seg", "model=mtl_rwae,cl", f"tuning.batched={batched}"]
     cmd = _sweep_cmd(tmp_path, *grid)
     proc = subprocess.Popen(cmd, cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)

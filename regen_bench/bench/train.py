@@ -1,7 +1,13 @@
-"""Benchmark: ms per training step and per epoch of the networks.
+"""Benchmark: ms per training step and per epoch of the networks, solo and batched.
 
     python -m regen_bench.bench train [--repeats 5] [--out sweeps/bench/] [--json]
     python -m regen_bench.bench.train --ablation     # what each optimisation buys
+
+Each row has ``members``: 1 is the solo step (``train_rwae`` /
+``train_classifier``), more is one step of the batched trainer
+(:func:`~regen_bench.nets.members.train_members`) advancing that many
+members (``--members``, default 15 = 5 trials x 3 folds), timed in the same
+interleaved rounds; ``ms_per_member_step`` = ms_per_step / members.
 
 Default sizes: batch 40, 50 steps, 45 DOFs, D_z 16, hidden 64; an epoch is
 300 sequences (8 optimiser steps). One thread (the protocol runs jobs in
@@ -39,7 +45,8 @@ __all__ = ["main", "make_step", "measure_step", "measure_steps", "measure_epoch"
 
 log = logging.getLogger(__name__)
 
-FIELDS = ["model", "batch", "steps", "dofs", "latent", "ms_per_step", "ms_per_epoch"]
+FIELDS = ["model", "members", "batch", "steps", "dofs", "latent", "ms_per_step",
+          "ms_per_member_step", "ms_per_epoch"]
 N_CLASSES = 4
 EPOCH_SEQS = 300
 # Thesis protocol (Appendix A): 9 cells x (5 trials x 3 folds + refit), 750 epochs.
@@ -114,6 +121,36 @@ def _build(kind: str, dofs: int, latent: int, hidden: int, variant: str):
     return model, opt
 
 
+def make_member_step(kind: str, members: int, batch: int = 40, steps: int = 50, dofs: int = 45,
+                     latent: int = 16, hidden: int = 64):
+    """A closure running one batched optimiser step of ``members`` stacked members (same sizes)."""
+    from regen_bench.nets.members import Member, _build_states, _Stack
+    from regen_bench.nets.train import _adam_kwargs
+
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((batch, steps, dofs)).astype(np.float32)
+    data = SequenceSet(x, np.ones(x.shape[:2], bool), rng.integers(0, N_CLASSES, x.shape[:2]))
+    n_classes = 0 if kind == "rwae" else N_CLASSES
+    net = "classifier" if kind == "classifier" else "rwae"
+    specs = [Member(NetParams(latent_dim=latent, hidden=hidden, dropout=0.1), j, data)
+             for j in range(members)]
+    dev = torch.device("cpu")
+    states, d_max = _build_states(net, specs, TrainConfig(), n_classes, dev, n_classes > 0)
+    stack = _Stack(net, states, d_max, n_classes, hidden, dofs, dev)
+    opt = torch.optim.Adam([{"params": list(s.leaves.values()), "lr": 1e-3} for s in states],
+                           **_adam_kwargs(dev))
+    idx = np.arange(batch)
+
+    def one():
+        batches = [s.tr.batch(idx) for s in states]
+        terms, _ = stack.losses(states, batches, None, True, [s.gen for s in states])
+        opt.zero_grad(set_to_none=True)
+        terms["loss"].sum().backward()
+        opt.step()
+
+    return one
+
+
 def make_step(kind: str, batch: int = 40, steps: int = 50, dofs: int = 45, latent: int = 16,
               hidden: int = 64, variant: str = "default"):
     """A closure running one optimiser step (forward, backward, Adam) on a fixed batch."""
@@ -143,10 +180,14 @@ def measure_steps(cases: list[tuple[str, str]], repeats: int = 5, iters: int = 2
                   **sizes) -> dict[tuple[str, str], float]:
     """Median over ``repeats`` rounds of the mean ms per optimiser step, per (kind, variant).
 
+    variant ``"members=M"``: a batched step of M members (:func:`make_member_step`).
+
     The cases are interleaved round by round, so load from other processes
     on a shared machine affects them alike.
     """
-    steps = {c: make_step(c[0], variant=c[1], **sizes) for c in cases}
+    steps = {c: (make_member_step(c[0], int(c[1][len("members="):]), **sizes)
+                 if c[1].startswith("members=") else make_step(c[0], variant=c[1], **sizes))
+             for c in cases}
     for f in steps.values():
         for _ in range(3):
             f()
@@ -249,6 +290,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dofs", type=int, default=45)
     ap.add_argument("--latent", type=int, default=16)
     ap.add_argument("--hidden", type=int, default=64)
+    ap.add_argument("--members", type=int, default=15,
+                    help="members of the batched rows (5 trials x 3 folds = 15)")
     ap.add_argument("--epoch-seqs", type=int, default=EPOCH_SEQS,
                     help="sequences per epoch for ms_per_epoch")
     ap.add_argument("--ablation", action="store_true",
@@ -259,23 +302,29 @@ def main(argv: list[str] | None = None) -> int:
     sizes = dict(batch=args.batch, steps=args.steps, dofs=args.dofs, latent=args.latent,
                  hidden=args.hidden)
     rows = []
-    step_ms = measure_steps([(k, "default") for k in ("rwae", "mtl_rwae", "classifier")],
-                            args.repeats, **sizes)
-    for kind in ("rwae", "mtl_rwae", "classifier"):
+    kinds = ("rwae", "mtl_rwae", "classifier")
+    cases = [(k, v) for k in kinds for v in ("default", f"members={args.members}")]
+    step_ms = measure_steps(cases, args.repeats, **sizes)
+    for kind in kinds:
         ms_step = step_ms[(kind, "default")]
         ms_epoch = measure_epoch(kind, **sizes, repeats=max(1, args.repeats // 2),
                                  n_seq=args.epoch_seqs)
-        rows.append({"model": kind, "batch": args.batch, "steps": args.steps, "dofs": args.dofs,
-                     "latent": args.latent if kind != "classifier" else 0,
-                     "ms_per_step": round(ms_step, 3), "ms_per_epoch": round(ms_epoch, 2)})
-        log.info("%-10s %8.3f ms/step %9.2f ms/epoch", kind, ms_step, ms_epoch)
+        base = {"model": kind, "batch": args.batch, "steps": args.steps, "dofs": args.dofs,
+                "latent": args.latent if kind != "classifier" else 0}
+        rows.append({**base, "members": 1, "ms_per_step": round(ms_step, 3),
+                     "ms_per_member_step": round(ms_step, 3), "ms_per_epoch": round(ms_epoch, 2)})
+        ms_m = step_ms[(kind, f"members={args.members}")]
+        rows.append({**base, "members": args.members, "ms_per_step": round(ms_m, 3),
+                     "ms_per_member_step": round(ms_m / args.members, 3), "ms_per_epoch": None})
+        log.info("%-10s %8.3f ms/step %9.2f ms/epoch; %d members: %8.3f ms/step (%.2fx one)",
+                 kind, ms_step, ms_epoch, args.members, ms_m, ms_m / ms_step)
     val_rows = []
     for kind in ("rwae", "mtl_rwae", "classifier"):
         ms = measure_val(kind, VAL_SEQS, args.steps, args.dofs, args.latent, args.hidden,
                          repeats=max(1, args.repeats // 2))
         val_rows.append({"model": kind, "sequences": VAL_SEQS, "ms_per_val": round(ms, 2)})
         log.info("%-10s %8.2f ms per validation pass (%d sequences)", kind, ms, VAL_SEQS)
-    hours = protocol_hours({r["model"]: r["ms_per_epoch"] for r in rows},
+    hours = protocol_hours({r["model"]: r["ms_per_epoch"] for r in rows if r["members"] == 1},
                            {r["model"]: r["ms_per_val"] for r in val_rows})
     log.info("thesis protocol (9 cells x 16 models x 750 epochs x %d seqs + validation), "
              "1 thread, sequential: %.2f h", args.epoch_seqs, hours)

@@ -177,22 +177,27 @@ def _rwae_forward(p: dict, x, noise: dict, d_max: int) -> dict:
 
 
 def _lstm_forward(p: dict, x, noise: dict) -> torch.Tensor:
-    """Stacked :meth:`Classifier.forward_tm`: logits ``(T, M, N, K)`` (gate order i, f, g, o)."""
+    """Stacked :meth:`Classifier.forward_tm`: logits ``(T, M, N, K)``.
+
+    The LSTM runs per member through torch's fused kernel (the op
+    ``nn.LSTM`` calls): on the CPU a step of these LSTMs is arithmetic-bound
+    (the ``(N, H) x (H, 4H)`` recurrence matmuls), so a hand-written batched
+    recurrence measured slower than M fused calls; the input and output
+    layers run batched.
+    """
     if noise.get("in") is not None:
         x = x * noise["in"]
-    gx = _linear(x, p["lstm.weight_ih_l0"], p["lstm.bias_ih_l0"] + p["lstm.bias_hh_l0"])
-    w_hh_t = p["lstm.weight_hh_l0"].transpose(1, 2)
-    _, m, n, _ = gx.shape
-    hid = w_hh_t.shape[1]
-    h = gx.new_zeros(m, n, hid)
-    c = gx.new_zeros(m, n, hid)
+    names = ("lstm.weight_ih_l0", "lstm.weight_hh_l0", "lstm.bias_ih_l0", "lstm.bias_hh_l0")
+    per_member = list(zip(*(p[k].unbind(0) for k in names)))
+    _, m, n, _ = x.shape
+    hid = p["lstm.weight_hh_l0"].shape[2]
+    h0 = x.new_zeros(1, n, hid)
     hs = []
-    for gx_t in gx.contiguous().unbind(0):  # unbind: one backward node, not T slice copies
-        i, f, g, o = torch.baddbmm(gx_t, h, w_hh_t).chunk(4, dim=-1)
-        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
-        h = torch.sigmoid(o) * torch.tanh(c)
-        hs.append(h)
-    hs = torch.stack(hs)
+    for j, xj in enumerate(x.unbind(1)):
+        out = torch._VF.lstm(xj.contiguous(), (h0, h0), list(per_member[j]), True, 1, 0.0,
+                             True, False, False)
+        hs.append(out[0])
+    hs = torch.stack(hs, dim=1)
     if noise.get("out") is not None:
         hs = hs * noise["out"]
     return _linear(hs, p["out.weight"], p["out.bias"])
