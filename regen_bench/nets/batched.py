@@ -181,9 +181,9 @@ def _lstm_forward(p: dict, x, noise: dict) -> torch.Tensor:
 
     The LSTM runs per member through torch's fused kernel (the op
     ``nn.LSTM`` calls): on the CPU a step of these LSTMs is arithmetic-bound
-    (the ``(N, H) x (H, 4H)`` recurrence matmuls), so a hand-written batched
-    recurrence measured slower than M fused calls; the input and output
-    layers run batched.
+    (the ``(N, H) x (H, 4H)`` recurrence matmuls), and a batched recurrence
+    through autograd measured several times slower than M fused calls; the
+    input and output layers run batched.
     """
     if noise.get("in") is not None:
         x = x * noise["in"]

@@ -100,10 +100,12 @@ def _claim(study: optuna.Study, n_trials: int, wait: bool = True):
             continue
         trial = study.ask()
         idx = free[0]
-        trial.set_user_attr("trial_index", idx)
+        # owner first: a worker killed between these writes must not leave an index
+        # tagged on a trial with no pid (it would look alive forever and block the index)
         trial.set_user_attr("host", socket.gethostname())
         trial.set_user_attr("pid", os.getpid())
         trial.set_user_attr("heartbeat", time.time())
+        trial.set_user_attr("trial_index", idx)
         # a lower-numbered trial with the same index wins; wait until lower ones are tagged
         deadline = time.time() + 10.0
         while True:
