@@ -109,9 +109,8 @@ def test_padded_latent_units_are_inert():
     p = {k: torch.stack([lv[k] for lv in leaves]) for k in leaves[0]}
     gens = [torch.Generator().manual_seed(s) for s in (5, 6)]
     noise = draw_noise([(0.2, 3), (0.2, 6)], [(9, 5), (9, 5)],
-                       {"kind": "rwae", "hidden": H, "n_dofs": D, "n_classes": K, "d_max": 6},
-                       True, gens, x)
-    terms, _ = compute_member_losses("rwae", p, x, mask, y, None, noise, 6,
+                       {"hidden": H, "n_classes": K, "d_max": 6}, True, gens, x)
+    terms, _ = compute_member_losses(p, x, mask, y, None, noise, 6,
                                      torch.tensor([1.5, 0.5]), torch.tensor([6.0, 12.0]))
     terms["loss"].sum().backward()
     # the solo model draws the same numbers from the global stream with the same seed

@@ -136,7 +136,7 @@ def make_member_step(kind: str, members: int, batch: int = 40, steps: int = 50, 
              for j in range(members)]
     dev = torch.device("cpu")
     states, d_max = _build_states(net, specs, TrainConfig(), n_classes, dev, n_classes > 0)
-    stack = _Stack(net, states, d_max, n_classes, hidden, dofs, dev)
+    stack = _Stack(net, d_max, n_classes, hidden)
     opt = torch.optim.Adam([{"params": list(s.leaves.values()), "lr": 1e-3} for s in states],
                            **_adam_kwargs(dev))
     idx = np.arange(batch)

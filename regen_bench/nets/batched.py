@@ -1,13 +1,14 @@
-"""Stacked members: M networks of one kind evaluated in the same batched ops.
+"""Stacked members: M networks of one kind advanced by the same operations.
 
-A member is one solo model (:class:`~regen_bench.nets.rwae.RWAE` or
-:class:`~regen_bench.nets.classifier.Classifier`) whose parameters are
-stacked along a leading member dimension; every linear layer becomes one
-``baddbmm`` over members and the encoder recurrence runs all members in the
-same per-step matmuls (:class:`~regen_bench.nets.layers.EncoderRecurrence`).
-Batches are time-major with a member axis: x ``(T, M, N, D)``, mask
-``(T, M, N)``; each member's own batch sits in ``[:T_j, j, :N_j]`` and the
-rest is padding (masked out of every loss term).
+RWAE and MTL RWAE members (:class:`~regen_bench.nets.rwae.RWAE`) have their
+parameters stacked along a leading member dimension; every linear layer
+becomes one ``baddbmm`` over members and the encoder recurrence runs all
+members in the same per-step matmuls
+(:class:`~regen_bench.nets.layers.EncoderRecurrence`). Batches are
+time-major with a member axis: x ``(T, M, N, D)``, mask ``(T, M, N)``; each
+member's own batch sits in ``[:T_j, j, :N_j]`` and the rest is padding
+(masked out of every loss term). Classifier members
+(:func:`compute_classifier_losses`) run the solo ops member by member.
 
 Latent sizes: members with ``D_z < D_max`` are padded with exactly inert
 units. Their weights in and out are zero (:func:`pad_params`), their
@@ -31,9 +32,11 @@ import torch
 import torch.nn.functional as F
 
 from .layers import SIGMA_FLOOR, make_dropout_mask, run_encoder_recurrence
-from .losses import compute_mmd_per_step, compute_recon_per_frame, compute_weighted_cel_per_frame
+from .losses import (combine_losses, compute_mmd_per_step, compute_recon_per_frame,
+                     compute_weighted_cel_per_frame)
 
-__all__ = ["pad_params", "unpad_params", "draw_noise", "compute_member_losses"]
+__all__ = ["pad_params", "unpad_params", "draw_noise", "compute_member_losses",
+           "compute_classifier_losses"]
 
 # parameter -> (axis, layout) of its latent axis: "z" = D_z, "two" = [mu | s],
 # "dec" = the decoder input [z_t | z_{t-1} | CL(z_t)]
@@ -98,26 +101,15 @@ def _place(blocks, t_max: int, n_max: int, width: int, fill: float, like: torch.
 def draw_noise(members, sizes, dims: dict, training: bool, gens, like: torch.Tensor) -> dict:
     """Dropout masks and Gaussian noise of one forward pass, per member from its generator.
 
-    members: per member ``(dropout p, D_z)`` (D_z ignored for the classifier);
-    sizes: per member its batch ``(T_j, N_j)``; dims: ``kind`` ("rwae" or
-    "classifier"), ``hidden``, ``n_dofs``, ``n_classes``, ``d_max``. The draw
-    order is the solo model's: RWAE [enc mask], eps, [prior mask], eps_p,
-    [head mask], [decoder mask]; classifier [input mask], [output mask].
-    Training off: the RWAE draws only eps_p (from the evaluation generators
-    ``gens``), the classifier nothing. Returns name -> ``(T, M, N, width)`` or None.
+    members: per member ``(dropout p, D_z)``; sizes: per member its batch
+    ``(T_j, N_j)``; dims: ``hidden``, ``n_classes``, ``d_max``. The draw order
+    is the solo RWAE's: [enc mask], eps, [prior mask], eps_p, [head mask],
+    [decoder mask]. Training off: only eps_p (from the evaluation generators
+    ``gens``). Returns name -> ``(T, M, N, width)`` or None.
     """
     t_max = max(s[0] for s in sizes)
     n_max = max(s[1] for s in sizes)
     h, dt, dev = dims["hidden"], like.dtype, like.device
-    if dims["kind"] == "classifier":
-        names = (("in", dims["n_dofs"]), ("out", h))
-        if not training or not any(p > 0 for p, _ in members):
-            return {}
-        got = {n: [] for n, _ in names}
-        for (p, _), (t, n), g in zip(members, sizes, gens):
-            for name, w in names:
-                got[name].append(make_dropout_mask((t, n, w), p, dt, dev, g) if p > 0 else None)
-        return {name: _place(got[name], t_max, n_max, w, 1.0, like) for name, w in names}
     seq = [("enc", "mask"), ("eps", "z"), ("prior", "mask"), ("eps_p", "z")]
     if dims["n_classes"]:
         seq.append(("head", "mask"))
@@ -176,36 +168,40 @@ def _rwae_forward(p: dict, x, noise: dict, d_max: int) -> dict:
     return out
 
 
-def _lstm_forward(p: dict, x, noise: dict) -> torch.Tensor:
-    """Stacked :meth:`Classifier.forward_tm`: logits ``(T, M, N, K)``.
+def compute_classifier_losses(leaves: list[dict], batches, dropouts, gens, training: bool,
+                              weights) -> tuple[dict, torch.Tensor]:
+    """Weighted CEL of each classifier member on its own batch: terms ``(M,)``, valid frames ``(M,)``.
 
-    The LSTM runs per member through torch's fused kernel (the op
-    ``nn.LSTM`` calls): on the CPU a step of these LSTMs is arithmetic-bound
-    (the ``(N, H) x (H, 4H)`` recurrence matmuls), and a batched recurrence
-    through autograd measured several times slower than M fused calls; the
-    input and output layers run batched.
+    leaves: per member its parameters (the solo state-dict names); batches:
+    per member ``(x (T_j, N_j, D), mask, y)``. No stacking: a CPU step of
+    these LSTMs is arithmetic in torch's fused LSTM kernel (the op
+    ``nn.LSTM`` calls), and padded stacked buffers only added memory
+    traffic (measured 40 % slower per member at 15 members); each member
+    runs the solo ops on its own tensors, in the solo order of draws
+    ([input mask], [output mask]), so it is the solo computation exactly.
     """
-    if noise.get("in") is not None:
-        x = x * noise["in"]
     names = ("lstm.weight_ih_l0", "lstm.weight_hh_l0", "lstm.bias_ih_l0", "lstm.bias_hh_l0")
-    per_member = list(zip(*(p[k].unbind(0) for k in names)))
-    _, m, n, _ = x.shape
-    hid = p["lstm.weight_hh_l0"].shape[2]
-    h0 = x.new_zeros(1, n, hid)
-    hs = []
-    for j, xj in enumerate(x.unbind(1)):
-        out = torch._VF.lstm(xj.contiguous(), (h0, h0), list(per_member[j]), True, 1, 0.0,
-                             True, False, False)
-        hs.append(out[0])
-    hs = torch.stack(hs, dim=1)
-    if noise.get("out") is not None:
-        hs = hs * noise["out"]
-    return _linear(hs, p["out.weight"], p["out.bias"])
+    cels, losses, nvs = [], [], []
+    for p, (x, mask, y), drop, g in zip(leaves, batches, dropouts, gens):
+        use_drop = training and drop > 0
+        if use_drop:
+            x = x * make_dropout_mask(x.shape, drop, x.dtype, x.device, g)
+        h0 = x.new_zeros(1, x.shape[1], p["lstm.weight_hh_l0"].shape[1])
+        h = torch._VF.lstm(x, (h0, h0), [p[k] for k in names], True, 1, 0.0, training, False,
+                           False)[0]
+        if use_drop:
+            h = h * make_dropout_mask(h.shape, drop, h.dtype, h.device, g)
+        logits = F.linear(h, p["out.weight"], p["out.bias"])
+        terms = combine_losses(mask, cel=compute_weighted_cel_per_frame(logits, y, mask, weights))
+        cels.append(terms["cel"])
+        losses.append(terms["loss"])
+        nvs.append(mask.sum())
+    return {"loss": torch.stack(losses), "cel": torch.stack(cels)}, torch.stack(nvs)
 
 
-def compute_member_losses(kind: str, p: dict, x, mask, y, weights, noise: dict, d_max: int = 0,
-                          lam=None, mmd_factor=None) -> tuple[dict, torch.Tensor | None]:
-    """Per-member eq. 3.2 terms (RWAE, MTL) or weighted CEL (classifier), each ``(M,)``.
+def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int, lam,
+                          mmd_factor) -> tuple[dict, torch.Tensor | None]:
+    """Per-member eq. 3.2 terms of stacked RWAE / MTL RWAE members, each ``(M,)``.
 
     p: stacked parameters ``name -> (M, ...)``; x ``(T, M, N, D)``; mask
     ``(T, M, N)`` bool; y ``(T, M, N)`` int64 or None; weights ``(K,)`` or
@@ -218,21 +214,18 @@ def compute_member_losses(kind: str, p: dict, x, mask, y, weights, noise: dict, 
     zero = torch.zeros_like(mf)
     terms = {}
     total = torch.zeros_like(n_valid)
-    if kind == "classifier":
-        logits = _lstm_forward(p, x, noise)
-    else:
-        out = _rwae_forward(p, x, noise, d_max)
-        logits = out.get("logits")
-        recon = compute_recon_per_frame(x, out["x_hat"])
-        terms["recon"] = torch.where(mask, recon, zero).sum((0, 2)) / n_valid
-        t, m, n, _ = x.shape
-        s = mmd_factor.rsqrt().view(1, m, 1, 1)
-        mmd = compute_mmd_per_step((out["z"] * s).reshape(t * m, n, d_max),
-                                   (out["z_prior"] * s).reshape(t * m, n, d_max),
-                                   mask.reshape(t * m, n), scale_by_dim=False).view(t, m)
-        terms["mmd"] = (mf.sum(2) * mmd).sum(0) / n_valid
-        total = total + terms["recon"]
-        total = total + lam * terms["mmd"]
+    out = _rwae_forward(p, x, noise, d_max)
+    logits = out.get("logits")
+    recon = compute_recon_per_frame(x, out["x_hat"])
+    terms["recon"] = torch.where(mask, recon, zero).sum((0, 2)) / n_valid
+    t, m, n, _ = x.shape
+    s = mmd_factor.rsqrt().view(1, m, 1, 1)
+    mmd = compute_mmd_per_step((out["z"] * s).reshape(t * m, n, d_max),
+                               (out["z_prior"] * s).reshape(t * m, n, d_max),
+                               mask.reshape(t * m, n), scale_by_dim=False).view(t, m)
+    terms["mmd"] = (mf.sum(2) * mmd).sum(0) / n_valid
+    total = total + terms["recon"]
+    total = total + lam * terms["mmd"]
     if logits is not None:
         cel = compute_weighted_cel_per_frame(logits, y, mask, weights)
         terms["cel"] = torch.where(mask, cel, zero).sum((0, 2)) / n_valid

@@ -24,7 +24,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from .batched import compute_member_losses, draw_noise, pad_params, unpad_params
+from .batched import (compute_classifier_losses, compute_member_losses, draw_noise, pad_params,
+                      unpad_params)
 from .classifier import Classifier
 from .data import DeviceSet, SequenceSet, check_targets, check_weights
 from .rwae import RWAE
@@ -98,14 +99,19 @@ def _build_states(kind, members, cfg, n_classes, dev, need_targets):
 class _Stack:
     """The stacked view of a subset of members for one forward pass."""
 
-    def __init__(self, kind, states, d_max, n_classes, hidden, n_dofs, dev):
+    def __init__(self, kind: str, d_max: int, n_classes: int, hidden: int):
         self.kind, self.d_max = kind, d_max
-        self.dims = {"kind": kind, "hidden": hidden, "n_dofs": n_dofs, "n_classes": n_classes,
-                     "d_max": d_max}
-        self.dev = dev
+        self.dims = {"hidden": hidden, "n_classes": n_classes, "d_max": d_max}
 
     def losses(self, part, batches, weights, training: bool, gens):
-        """part: states; batches: per member (x, mask, y) time-major. Returns terms ``(M',)``."""
+        """part: states; batches: per member (x, mask, y) time-major.
+
+        Returns (terms ``(M',)`` each, valid frames per member ``(M',)``).
+        """
+        if self.kind == "classifier":
+            return compute_classifier_losses([s.leaves for s in part], batches,
+                                             [s.member.params.dropout for s in part], gens,
+                                             training, weights)
         t_max = max(b[0].shape[0] for b in batches)
         n_max = max(b[0].shape[1] for b in batches)
         like = batches[0][0]
@@ -121,13 +127,10 @@ class _Stack:
         spec = [(s.member.params.dropout, s.d_z) for s in part]
         noise = draw_noise(spec, [b[0].shape[:2] for b in batches], self.dims, training, gens, x)
         p = {k: torch.stack([s.leaves[k] for s in part]) for k in part[0].leaves}
-        lam = factor = None
-        if self.kind == "rwae":
-            lam = x.new_tensor([s.member.params.lam for s in part])
-            factor = x.new_tensor([2.0 * s.d_z if s.member.params.mmd_scale_by_dim else 1.0
-                                   for s in part])
-        terms, _ = compute_member_losses(self.kind, p, x, mask, y, weights, noise, self.d_max,
-                                         lam, factor)
+        lam = x.new_tensor([s.member.params.lam for s in part])
+        factor = x.new_tensor([2.0 * s.d_z if s.member.params.mmd_scale_by_dim else 1.0
+                               for s in part])
+        terms, _ = compute_member_losses(p, x, mask, y, weights, noise, self.d_max, lam, factor)
         return terms, mask.sum((0, 2))
 
 
@@ -262,8 +265,7 @@ def train_members(kind: str, members: list[Member], cfg: TrainConfig = TrainConf
     dev = resolve_device(cfg.device)
     weights = check_weights(class_weights, n_classes, dev) if n_classes else None
     states, d_max = _build_states(kind, members, cfg, n_classes, dev, n_classes > 0)
-    stack = _Stack(kind, states, d_max, n_classes, members[0].params.hidden,
-                   members[0].train.n_dofs, dev)
+    stack = _Stack(kind, d_max, n_classes, members[0].params.hidden)
     opt = torch.optim.Adam([{"params": list(s.leaves.values()), "lr": s.member.params.lr}
                             for s in states], **_adam_kwargs(dev))
     chunk = cfg.batch_size if kind == "rwae" else 256
