@@ -72,31 +72,59 @@ class _MmdImq(torch.autograd.Function):
             if need_grad:
                 ctx.save_for_backward(x, g)
             return out
-        sq = (x * x).sum(-1)
-        d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
-        d.clamp_min_(0.0)
-        k = dk = None
-        r = torch.empty_like(d)
-        for c in scales:
-            torch.add(d, c, out=r)
-            r.reciprocal_()
-            if k is None:  # first scale initialises the buffers (no zero fill)
-                k = r * c
-                dk = (r * r).mul_(-c) if need_grad else None
-                continue
-            k.add_(r, alpha=c)
-            if need_grad:
-                dk.addcmul_(r, r, value=-c)
+        n, m = x.shape[0], x.shape[1]
+        out = x.new_empty(n)
+        dk_all = x.new_empty(n, m, m) if need_grad else None
+        rows = max(1, KERNEL_CHUNK // (m * m))
+        for i in range(0, n, rows):  # row chunks stay in cache across the 7 scales' passes
+            j = min(n, i + rows)
+            _imq_chunk(x[i:j], w[i:j] if w.shape[0] > 1 else w, scales, out[i:j],
+                       None if dk_all is None else dk_all[i:j])
         if need_grad:
-            ctx.save_for_backward(x, dk.mul_(w))
-        return k.mul_(w).sum((1, 2))
+            ctx.save_for_backward(x, dk_all)
+        return out
 
     @staticmethod
     def backward(ctx, grad_out):
-        x, g = ctx.saved_tensors
-        g = g * grad_out.view(-1, 1, 1)
-        grad_x = torch.baddbmm(g.sum(2, keepdim=True) * x, g, x, alpha=-1.0).mul_(4.0)
+        x, g_all = ctx.saved_tensors
+        grad_x = torch.empty_like(x)
+        rows = max(1, KERNEL_CHUNK // (x.shape[1] * x.shape[1]))
+        for i in range(0, x.shape[0], rows):
+            j = min(x.shape[0], i + rows)
+            g = g_all[i:j] * grad_out[i:j].view(-1, 1, 1)
+            torch.baddbmm(g.sum(2, keepdim=True) * x[i:j], g, x[i:j], alpha=-1.0,
+                          out=grad_x[i:j]).mul_(4.0)
         return grad_x, None, None, None
+
+
+#: Entries of the (rows, M, M) kernel blocks processed at once (about 256 kB of
+#: float32 per buffer): the 7 scales' passes then run in cache instead of
+#: streaming the whole (T, M, M) block through memory 30 times (measured
+#: about 1.4x on the kernel; the same numbers, entry by entry).
+KERNEL_CHUNK = 65536
+
+
+def _imq_chunk(x, w, scales, out, dk_out) -> None:
+    """Rows of :class:`_MmdImq`: ``out = sum W k(d)`` into out ``(r,)``, ``W dk/dd`` into dk_out."""
+    sq = (x * x).sum(-1)
+    d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
+    d.clamp_min_(0.0)
+    k = dk = None
+    r = torch.empty_like(d)
+    for c in scales:
+        torch.add(d, c, out=r)
+        r.reciprocal_()
+        if k is None:  # first scale initialises the buffers (no zero fill)
+            k = r * c
+            if dk_out is not None:
+                dk = torch.mul(r, r, out=dk_out).mul_(-c)
+            continue
+        k.add_(r, alpha=c)
+        if dk is not None:
+            dk.addcmul_(r, r, value=-c)
+    if dk is not None:
+        dk.mul_(w)
+    torch.sum(k.mul_(w), (1, 2), out=out)
 
 
 def _mmd_kernel(x, w, scales, need_grad):
