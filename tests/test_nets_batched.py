@@ -134,3 +134,16 @@ def test_members_must_stack():
                       TrainConfig(epochs=1))
     with pytest.raises(ValueError, match="no members"):
         train_members("rwae", [], TrainConfig(epochs=1))
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_members_train_on_cuda():
+    tr_a, tr_b, va_a, va_b = _sets()
+    members = [Member(NetParams(latent_dim=3, hidden=H), 0, tr_a, va_a),
+               Member(NetParams(latent_dim=5, hidden=H, dropout=0.3), 1, tr_b, va_b)]
+    for kind, k in (("rwae", K), ("classifier", K)):
+        res = train_members(kind, members, TrainConfig(epochs=2, batch_size=16, device="cuda"),
+                            n_classes=k, class_weights=WEIGHTS)
+        assert [r.status for r in res] == ["done", "done"]
+        assert all(math.isfinite(r.best_val_loss) for r in res)
+        assert next(res[0].model.parameters()).device.type == "cpu"
