@@ -8,6 +8,11 @@ Plain arrays and dataclasses in and out (no Hydra)::
     z = res.model.encode(x)                       # (n_steps, D) -> (n_steps, D_z)
     state = res.model.initial_state()
     z_t, probs_t, state = res.model.step(x[0], state)   # online, one frame
+
+    # several fits (e.g. the trials x folds of a search) advanced by one optimiser step
+    results = train_members("rwae", [Member(NetParams(latent_dim=8), seed, train_set, val_set),
+                                     Member(NetParams(latent_dim=16), seed + 1, train_set, val_set)],
+                            TrainConfig(epochs=50))
 """
 
 from .classifier import Classifier
