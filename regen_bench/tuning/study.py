@@ -100,8 +100,7 @@ def _claim(study: optuna.Study, n_trials: int, wait: bool = True):
             continue
         trial = study.ask()
         idx = free[0]
-        # owner first: a worker killed between these writes must not leave an index
-        # tagged on a trial with no pid (it would look alive forever and block the index)
+        # who runs it first, then the index: a worker killed in between leaves a trial a peer can judge
         trial.set_user_attr("host", socket.gethostname())
         trial.set_user_attr("pid", os.getpid())
         trial.set_user_attr("heartbeat", time.time())
