@@ -200,13 +200,15 @@ def compute_classifier_losses(leaves: list[dict], batches, dropouts, gens, train
 
 
 def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int, lam,
-                          mmd_factor) -> tuple[dict, torch.Tensor | None]:
+                          mmd_factor, reduction: str | None = None) -> tuple[dict, torch.Tensor | None]:
     """Per-member eq. 3.2 terms of stacked RWAE / MTL RWAE members, each ``(M,)``.
 
     p: stacked parameters ``name -> (M, ...)``; x ``(T, M, N, D)``; mask
     ``(T, M, N)`` bool; y ``(T, M, N)`` int64 or None; weights ``(K,)`` or
-    None; lam, mmd_factor ``(M,)`` (RWAE). Each term is the member's mean
-    over its valid frames, as :func:`~regen_bench.nets.losses.combine_losses`.
+    None; lam, mmd_factor ``(M,)``; reduction: the reconstruction error over
+    DOFs (the members' RWAE ``recon`` option; None: the loss default). Each
+    term is the member's mean over its valid frames, as
+    :func:`~regen_bench.nets.losses.combine_losses`.
     Returns (terms, logits ``(T, M, N, K)`` or None).
     """
     mf = mask.to(x.dtype)
@@ -216,7 +218,8 @@ def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int,
     total = torch.zeros_like(n_valid)
     out = _rwae_forward(p, x, noise, d_max)
     logits = out.get("logits")
-    recon = compute_recon_per_frame(x, out["x_hat"])
+    recon = (compute_recon_per_frame(x, out["x_hat"]) if reduction is None
+             else compute_recon_per_frame(x, out["x_hat"], reduction))
     terms["recon"] = torch.where(mask, recon, zero).sum((0, 2)) / n_valid
     t, m, n, _ = x.shape
     s = mmd_factor.rsqrt().view(1, m, 1, 1)

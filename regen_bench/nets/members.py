@@ -15,6 +15,7 @@ within float rounding (tests/test_nets_batched.py states the tolerance).
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import time
@@ -80,6 +81,14 @@ def _device_set(sets: dict, data: SequenceSet, dev, need_targets: bool) -> Devic
     return sets[key][1]
 
 
+def _rwae_options(p: NetParams) -> dict:
+    """The NetParams fields the RWAE constructor takes besides the sizes (``mmd_scale_by_dim``,
+    and any loss option such as ``recon``), so a member is built exactly as ``train_rwae`` builds it."""
+    sizes = {"self", "n_dofs", "latent_dim", "hidden", "n_classes", "dropout", "lam"}
+    names = set(inspect.signature(RWAE.__init__).parameters) - sizes
+    return {k: getattr(p, k) for k in sorted(names) if hasattr(p, k)}
+
+
 def _build_states(kind, members, cfg, n_classes, dev, need_targets):
     d_max = max(m.params.latent_dim for m in members) if kind == "rwae" else 0
     states, sets = [], {}
@@ -89,7 +98,7 @@ def _build_states(kind, members, cfg, n_classes, dev, need_targets):
             p = m.params
             if kind == "rwae":
                 model = RWAE(m.train.n_dofs, p.latent_dim, p.hidden, n_classes, p.dropout, p.lam,
-                             p.mmd_scale_by_dim).to(dev)
+                             **_rwae_options(p)).to(dev)
             else:
                 model = Classifier(m.train.n_dofs, n_classes, p.hidden, p.dropout).to(dev)
             states.append(_State(j, m, model, d_max, n_classes, dev, sets, need_targets))
@@ -130,7 +139,8 @@ class _Stack:
         lam = x.new_tensor([s.member.params.lam for s in part])
         factor = x.new_tensor([2.0 * s.d_z if s.member.params.mmd_scale_by_dim else 1.0
                                for s in part])
-        terms, _ = compute_member_losses(p, x, mask, y, weights, noise, self.d_max, lam, factor)
+        terms, _ = compute_member_losses(p, x, mask, y, weights, noise, self.d_max, lam, factor,
+                                         getattr(part[0].model, "recon", None))
         return terms, mask.sum((0, 2))
 
 
