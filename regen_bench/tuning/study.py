@@ -8,13 +8,23 @@ yields if a lower-numbered trial claimed the same index (so two workers never
 run the same index). A trial left RUNNING by a killed worker on this host
 (its pid is gone) or with a stale heartbeat is marked FAIL and its index is
 run again, once. Rerunning a finished study adds nothing.
+
+A running trial's ``heartbeat`` attribute is refreshed every
+``heartbeat_interval`` seconds from a background thread while its objective
+runs (Optuna's own RDB heartbeat only works with ``study.optimize``, not with
+ask/tell, and not with the journal storage), so a peer on another host reaps
+a trial only when no heartbeat came for ``grace_period`` seconds. A worker
+whose trial was reaped anyway (e.g. a network partition) drops its result and
+goes on instead of crashing.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
+import threading
 import time
 from pathlib import Path
 from typing import Callable
@@ -29,7 +39,8 @@ __all__ = ["open_storage", "run_study", "run_study_batched", "completed_trials",
 log = logging.getLogger(__name__)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
-HEARTBEAT_STALE_S = 1800.0
+HEARTBEAT_STALE_S = 1800.0     # grace period: a trial without a heartbeat this long on another host is dead
+HEARTBEAT_INTERVAL_S = 60.0    # a running trial refreshes its heartbeat this often
 
 
 class TrialOutcome(dict):
@@ -47,7 +58,7 @@ def open_storage(storage: str | None, default_path: str | os.PathLike):
     return JournalStorage(JournalFileBackend(str(path)))
 
 
-def _alive(attrs: dict) -> bool:
+def _alive(attrs: dict, grace: float = HEARTBEAT_STALE_S) -> bool:
     if attrs.get("host") == socket.gethostname():
         pid = attrs.get("pid")
         if pid is None:
@@ -58,7 +69,7 @@ def _alive(attrs: dict) -> bool:
             return False
         except PermissionError:
             return True
-    return time.time() - float(attrs.get("heartbeat", time.time())) < HEARTBEAT_STALE_S
+    return time.time() - float(attrs.get("heartbeat", time.time())) < grace
 
 
 def completed_trials(study: optuna.Study) -> dict[int, optuna.trial.FrozenTrial]:
@@ -73,9 +84,9 @@ def completed_trials(study: optuna.Study) -> dict[int, optuna.trial.FrozenTrial]
     return out
 
 
-def _reap_dead(study: optuna.Study) -> None:
+def _reap_dead(study: optuna.Study, grace: float = HEARTBEAT_STALE_S) -> None:
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        if not _alive(t.user_attrs):
+        if not _alive(t.user_attrs, grace):
             log.info("trial %d (index %s) was left running by a dead worker; marking it failed",
                      t.number, t.user_attrs.get("trial_index"))
             try:
@@ -84,11 +95,11 @@ def _reap_dead(study: optuna.Study) -> None:
                 log.debug("could not reap trial %d: %s", t.number, exc)
 
 
-def _claim(study: optuna.Study, n_trials: int, wait: bool = True):
+def _claim(study: optuna.Study, n_trials: int, grace: float = HEARTBEAT_STALE_S, wait: bool = True):
     """Ask for a trial and bind it to the lowest free index; None when all are done
     (``wait=False``: also None when every remaining index is being run by others)."""
     while True:
-        _reap_dead(study)
+        _reap_dead(study, grace)
         trials = study.get_trials(deepcopy=False)
         done = set(completed_trials(study))
         running = {t.user_attrs.get("trial_index") for t in trials if t.state == TrialState.RUNNING}
@@ -124,26 +135,68 @@ def _claim(study: optuna.Study, n_trials: int, wait: bool = True):
         return idx, trial
 
 
+class _Heartbeat:
+    """Refresh a running trial's ``heartbeat`` user attribute every ``interval`` s (context manager)."""
+
+    def __init__(self, study: optuna.Study, trial, interval: float | None):
+        self.storage, self.trial_id, self.interval = study._storage, trial._trial_id, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._beat, name=f"heartbeat-{trial.number}", daemon=True)
+
+    def _beat(self) -> None:
+        while not self._stop.wait(self.interval):
+            try:
+                self.storage.set_trial_user_attr(self.trial_id, "heartbeat", time.time())
+            except optuna.exceptions.UpdateFinishedTrialError:
+                log.warning("trial id %d was finished by a peer while it ran; heartbeat stopped", self.trial_id)
+                return
+            except Exception as exc:  # a storage hiccup: the next beat retries
+                log.warning("trial id %d: heartbeat not recorded (%s)", self.trial_id, exc)
+
+    def __enter__(self) -> "_Heartbeat":
+        if self.interval:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+
+
+def _reaped(study: optuna.Study, trial) -> bool:
+    return study._storage.get_trial(trial._trial_id).state != TrialState.RUNNING
+
+
 def run_study(storage, study_name: str, space: tuple[Domain, ...], n_trials: int, seed: int,
-              objective: Callable[[dict, int], TrialOutcome], direction: str = "minimize") -> optuna.Study:
+              objective: Callable[[dict, int], TrialOutcome], direction: str = "minimize",
+              heartbeat_interval: float | None = HEARTBEAT_INTERVAL_S,
+              grace_period: float = HEARTBEAT_STALE_S) -> optuna.Study:
     """Run the missing trials ``0..n_trials-1`` of ``study_name`` and return the study.
 
     objective(params, trial_index) -> TrialOutcome(value=..., folds=[...], reason="").
     A failed outcome (value None) is recorded as a FAIL trial with its reason
-    and is not rerun.
+    and is not rerun. ``heartbeat_interval`` (None: off) and ``grace_period``
+    in seconds: see the module docstring.
     """
     study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
                                 load_if_exists=True)
     dists = to_distributions(space)
     while True:
-        claimed = _claim(study, n_trials)
+        claimed = _claim(study, n_trials, grace_period)
         if claimed is None:
             break
         idx, trial = claimed
         params = sample_params(space, seed, idx)
         log.info("%s: trial %d/%d %s", study_name, idx + 1, n_trials,
                  ", ".join(f"{k}={v:.4g}" for k, v in params.items()))
-        _record(study, trial, params, objective(params, idx), dists)
+        with _Heartbeat(study, trial, heartbeat_interval):
+            outcome = objective(params, idx)
+        if _reaped(study, trial):
+            log.warning("%s: trial %d (index %d) was failed by a peer that thought this worker dead; "
+                        "its result is dropped and the index runs again", study_name, trial.number, idx)
+            continue
+        _record(study, trial, params, outcome, dists)
     return study
 
 
@@ -169,7 +222,9 @@ def _record(study: optuna.Study, trial, params: dict, outcome: dict, dists: dict
 
 def run_study_batched(storage, study_name: str, space: tuple[Domain, ...], n_trials: int,
                       seed: int, objective: Callable[[list[tuple[dict, int]]], list[TrialOutcome]],
-                      direction: str = "minimize", max_batch: int | None = None) -> optuna.Study:
+                      direction: str = "minimize", max_batch: int | None = None,
+                      heartbeat_interval: float | None = HEARTBEAT_INTERVAL_S,
+                      grace_period: float = HEARTBEAT_STALE_S) -> optuna.Study:
     """:func:`run_study` with the missing trials trained together.
 
     A batch claims (by index, as :func:`run_study`) every free index, at most
@@ -177,29 +232,38 @@ def run_study_batched(storage, study_name: str, space: tuple[Domain, ...], n_tri
     ...]) -> one outcome per entry, in order; each is then recorded exactly as
     :func:`run_study` records it. Indices that other workers run are left to
     them (this worker waits for them, as in :func:`run_study`, once it has
-    none of its own to run). A worker killed mid-batch leaves its claimed
+    none of its own to run). Every claimed trial's heartbeat is refreshed
+    while the batch trains. A worker killed mid-batch leaves its claimed
     trials RUNNING; the next run reaps them and trains their indices again.
     """
     study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
                                 load_if_exists=True)
     dists = to_distributions(space)
     while True:
-        claimed = _claim(study, n_trials)
+        claimed = _claim(study, n_trials, grace_period)
         if claimed is None:
             break
         batch = [claimed]
         while max_batch is None or len(batch) < max_batch:
-            more = _claim(study, n_trials, wait=False)
+            more = _claim(study, n_trials, grace_period, wait=False)
             if more is None:
                 break
             batch.append(more)
         entries = [(sample_params(space, seed, idx), idx) for idx, _ in batch]
         log.info("%s: trials %s as one batch", study_name,
                  ", ".join(f"{idx + 1}/{n_trials}" for idx, _ in batch))
-        outcomes = objective(entries)
+        with contextlib.ExitStack() as beats:
+            for _, trial in batch:
+                beats.enter_context(_Heartbeat(study, trial, heartbeat_interval))
+            outcomes = objective(entries)
         if len(outcomes) != len(entries):
             raise ValueError(f"batched objective returned {len(outcomes)} outcomes for "
                              f"{len(entries)} trials")
-        for (params, _), (_, trial), outcome in zip(entries, batch, outcomes):
+        for (params, idx), (_, trial), outcome in zip(entries, batch, outcomes):
+            if _reaped(study, trial):
+                log.warning("%s: trial %d (index %d) was failed by a peer that thought this worker "
+                            "dead; its result is dropped and the index runs again", study_name,
+                            trial.number, idx)
+                continue
             _record(study, trial, params, outcome, dists)
     return study
