@@ -130,3 +130,31 @@ def test_batched_study_claims_by_index_stores_folds_and_resumes_a_killed_batch(t
         assert done[idx].params == sample_params(SPACE, 0, idx)
         assert [done[idx].user_attrs[f"fold_{i}"] for i in range(2)] == [float(idx), 2.0 * idx]
     assert len(study.get_trials()) == len(again.get_trials())
+
+
+def test_batched_study_keeps_every_claimed_trials_heartbeat_fresh(tmp_path):
+    import time
+
+    import optuna
+
+    from regen_bench.tuning import run_study_batched
+
+    storage = open_storage(None, tmp_path / "journal.log")
+    seen = []
+
+    def objective(entries):
+        study = optuna.load_study(study_name="s", storage=storage)
+
+        def beats():
+            return {t.user_attrs["trial_index"]: t.user_attrs["heartbeat"]
+                    for t in study.get_trials() if t.state.name == "RUNNING"}
+
+        first = beats()
+        time.sleep(0.6)
+        seen.append((first, beats()))
+        return [{"value": float(idx), "folds": [float(idx)]} for _, idx in entries]
+
+    run_study_batched(storage, "s", SPACE, 3, seed=0, objective=objective, heartbeat_interval=0.1)
+    (first, later), = seen
+    assert sorted(first) == sorted(later) == [0, 1, 2]
+    assert all(later[i] > first[i] for i in first), "a claimed trial's heartbeat went stale"
