@@ -119,6 +119,7 @@ def test_the_slurm_launcher_instantiates_with_parameters_submitit_accepts(tmp_pa
     from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher
 
     cfg = _compose(["+sweep=ablation", "hydra/launcher=slurm_cells", f"paths.sweeps={tmp_path}"])
+    monkeypatch.setattr(HydraConfig.instance(), "cfg", None)  # restored after the test: no leak
     HydraConfig.instance().set_config(cfg)
     launcher = instantiate(cfg.hydra.launcher)
     assert isinstance(launcher, SlurmLauncher)
