@@ -252,6 +252,12 @@ def _check_members(kind, members, cfg, n_classes):
             raise ValueError(f"train_members: member {i} has {m.train.n_dofs} DOFs and hidden "
                              f"{m.params.hidden}; member 0 has {first.train.n_dofs} and "
                              f"{first.params.hidden} (members stack: they must agree)")
+        shared = {k: v for k, v in _rwae_options(m.params).items() if k != "mmd_scale_by_dim"}
+        first_shared = {k: v for k, v in _rwae_options(first.params).items()
+                        if k != "mmd_scale_by_dim"}
+        if kind == "rwae" and shared != first_shared:  # e.g. recon: one reduction per stack
+            raise ValueError(f"train_members: member {i} has options {shared}, member 0 "
+                             f"{first_shared} (members stack: they must agree)")
         if n_classes:
             check_targets(m.train, n_classes, f"member {i} train")
             check_targets(m.val, n_classes, f"member {i} val")
