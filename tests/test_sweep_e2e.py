@@ -33,12 +33,9 @@ def _env():
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("smoke")
-    t0 = time.perf_counter()
-    proc = subprocess.run(_sweep_cmd(tmp), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    return tmp, time.perf_counter() - t0
+def smoke(smoke_sweep):
+    """The session's smoke sweep (tests/conftest.py), the same command as ``_sweep_cmd``."""
+    return smoke_sweep
 
 
 def _cells(results: Path):

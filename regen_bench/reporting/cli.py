@@ -1,7 +1,7 @@
 """``regen-report``: tables and figures from tidy results, no training code involved.
 
     regen-report [RESULTS_DIR ...] [--out report/] [--no-animations] [--tables-only]
-                 [--max-frames N] [-j JOBS] [-v]
+                 [--max-frames N] [-j JOBS] [--mlflow [URI]] [-v]
 
 Reads every cell (a folder with ``status.json``) under the given results
 folders (default ``results/``) and writes ``tables/``, ``figures/``,
@@ -25,6 +25,7 @@ import pandas as pd
 
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
 from regen_bench.reporting.index import Artifact, write_index
+from regen_bench.reporting.mlflow_export import DEFAULT_TRACKING_URI, export_records
 from regen_bench.tracking.records import RecordError
 
 __all__ = ["main", "build_report"]
@@ -294,6 +295,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=int, default=40, help="frames per GIF at most (default 40)")
     p.add_argument("-j", "--jobs", type=int, default=None,
                    help="worker processes for example figures and GIFs (default: up to 2)")
+    p.add_argument("--mlflow", nargs="?", const=DEFAULT_TRACKING_URI, default=None,
+                   metavar="URI", help="also export the records to an MLflow tracking store "
+                   f"(default URI: {DEFAULT_TRACKING_URI}; needs pip install -e '.[mlflow]')")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
@@ -309,6 +313,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         paths = build_report(args.results, args.out, figures=not args.tables_only,
                              animations=not args.no_animations, max_frames=args.max_frames,
                              jobs=args.jobs)
+        if args.mlflow:
+            export_records(args.results, args.mlflow, report=args.out)
     except (ReportError, RecordError) as exc:
         print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2

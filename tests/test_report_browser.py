@@ -1,0 +1,104 @@
+"""The smoke report opened in a real browser (headless Chromium through chromedriver).
+
+Chromium and chromedriver come from the system (Debian: ``apt-get install chromium
+chromium-driver``; ``.ci/run`` installs them). Without them the test skips, except under
+``CI=true``, where it fails.
+"""
+
+import os
+import shutil
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import pandas as pd
+import pytest
+
+IN_CI = os.environ.get("CI") == "true"
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--window-size=1400,1000")
+
+
+def _missing(what: str):
+    message = f"{what}; install it with: apt-get install -y chromium chromium-driver"
+    if IN_CI:
+        pytest.fail(f"{message} (required under CI=true)")
+    pytest.skip(message)
+
+
+@pytest.fixture
+def browser(tmp_path):
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        _missing("selenium is not installed (pip install -e '.[test]')")
+    binary = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver_path = shutil.which("chromedriver")
+    if binary is None or driver_path is None:
+        _missing(f"no Chromium browser ({binary}) or chromedriver ({driver_path}) on PATH")
+    options = webdriver.ChromeOptions()
+    options.binary_location = binary
+    for flag in CHROMIUM_FLAGS:
+        options.add_argument(flag)
+    options.add_argument(f"--user-data-dir={tmp_path / 'chromium-profile'}")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(options=options, service=Service(executable_path=driver_path))
+    driver.set_page_load_timeout(120)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+_IMAGES = """return Array.from(document.images).map(i => [
+    i.getAttribute('src').slice(0, 60), i.complete, i.naturalWidth, i.alt]);"""
+_LINKS = "return Array.from(document.querySelectorAll('a[href]')).map(a => a.href);"
+_TABLES = """return Array.from(document.querySelectorAll('section')).map(s => [
+    s.querySelector('h3') ? s.querySelector('h3').textContent : '',
+    Array.from(s.querySelectorAll('a[href$=".csv"]')).map(a => a.getAttribute('href')),
+    s.querySelector('table') ? s.querySelector('table').tBodies[0].rows.length : -1,
+    s.querySelector('table') ? s.querySelector('table').innerText : '']);"""
+
+
+def test_report_renders_in_chromium(smoke_report, browser, tmp_path):
+    index = Path(smoke_report) / "index.html"
+    browser.get(index.resolve().as_uri())
+    assert browser.execute_script("return document.readyState") == "complete"
+    assert browser.title == "ReGen benchmark report"
+
+    images = browser.execute_script(_IMAGES)
+    assert len(images) >= 9 + 5  # an example figure and a GIF per configuration, 5 summary figures
+    broken = [(src, alt) for src, complete, width, alt in images if not complete or width <= 0]
+    assert not broken, f"images that did not load: {broken}"
+
+    links = browser.execute_script(_LINKS)
+    assert links
+    for href in links:
+        url = urlparse(href)
+        assert url.scheme == "file", f"the report links outside itself: {href}"
+        target = Path(unquote(url.path))
+        assert target.is_file(), f"broken link {href}"
+        assert target.resolve().is_relative_to(Path(smoke_report).resolve()), href
+
+    tables = browser.execute_script(_TABLES)
+    rendered = [t for t in tables if t[2] >= 0]
+    assert len(rendered) >= 4, [t[0] for t in tables]  # Tables 4.3, 4.4, A.1, thesis comparison
+    for title, csvs, n_rows, _ in rendered:
+        assert len(csvs) == 1, title
+        expected = len(pd.read_csv(Path(smoke_report) / csvs[0]))
+        assert n_rows == expected, f"{title}: {n_rows} rows in the page, {expected} in {csvs[0]}"
+    text = {title: body for title, _, _, body in rendered}
+    t43 = next(body for title, body in text.items() if title.startswith("Table 4.3")).splitlines()
+    for model in ("MTL RWAE", "RWAE + CL", "CL"):
+        for segmentation in ("Seg", "SegW", "No Seg"):
+            assert any(line.startswith(f"{model}\t{segmentation}\t") for line in t43), \
+                (model, segmentation, t43)
+
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, f"console errors: {errors}"
+
+    height = browser.execute_script("return document.documentElement.scrollHeight")
+    browser.set_window_size(1400, min(int(height), 16000))
+    shot = tmp_path / "report.png"
+    assert browser.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
