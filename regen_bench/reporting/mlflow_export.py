@@ -246,7 +246,7 @@ def collect_exports(dirs: Sequence[str | os.PathLike], report: str | os.PathLike
         found = find_cell_dirs(root)
         if not found:
             raise MlflowExportError(f"{root}: no cell records (no status.json below it); run a sweep "
-                                    "first or point --mlflow at its results folder")
+                                    "first or name its results folder")
         cells.extend(_read_cell(root, d, report_dir) for d in found)
     seen: dict[tuple[str, str], Path] = {}
     for c in cells:
