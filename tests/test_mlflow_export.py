@@ -205,3 +205,18 @@ def test_bad_records_export_nothing(tmp_path, empty_store):
     with pytest.raises(MlflowExportError):
         export_records([tmp_path / "results"], _uri(store))
     assert {n: r.info.run_id for n, r in _runs(client, sweep_dir.name).items()} == before
+
+
+def test_reference_and_user_runs_of_one_sweep_stay_apart(tmp_path, store):
+    results = tmp_path / "results"
+    for root in (results / "reference", results):
+        write_fake_sweep(root, sweep="synthetic-quick", data="synthetic", models=("cl",),
+                         segmentations=("seg", "noseg"), failed=False, bench=False)
+    summary = export_records([results], store)
+    assert sorted(summary.experiments) == ["reference/synthetic-quick", "synthetic-quick"]
+    client = MlflowClient(store)
+    for name in summary.experiments:
+        assert set(_runs(client, name)) == {"model=cl,segmentation=seg", "model=cl,segmentation=noseg"}
+    # the reference alone, named directly, lands in the same experiment: nothing new
+    again = export_records([results / "reference"], store)
+    assert len(again.unchanged) == 2 and not again.created and not again.updated

@@ -1,6 +1,8 @@
 """Export the tidy cell records to an MLflow tracking store (``regen-report ... --mlflow [URI]``).
 
-One MLflow experiment per sweep, one run per cell (run name = cell name):
+One MLflow experiment per sweep, one run per cell (run name = cell name). The committed
+reference records (``results/reference/<sweep>/``) go to experiment ``reference/<sweep>``, so a
+user's rerun of the same sweep (``results/<sweep>/``) stays apart:
 
 - params: the resolved config flattened (``bip.mode``, ``profile.epochs``, ...), the best
   hyper-parameters per network (``best.rwae.lr``, ...) and the refit seeds;
@@ -55,6 +57,7 @@ RECORD_ARTIFACTS = ("status.json", "record.json", "metrics.csv", "per_class.csv"
                     "confusion.csv", "trials.csv")
 
 _SEARCH_STAGES = ("mtl", "rwae", "classifier")
+_REFERENCE_FOLDER = "reference"  # results/reference/<sweep>/: the committed reference runs
 _MAX_PARAM_CHARS = 6000  # MLflow's limit on a parameter value
 
 
@@ -66,6 +69,7 @@ class MlflowExportError(ReportError):
 class CellExport:
     """Everything one MLflow run gets, read from one cell folder (nothing of MLflow here)."""
 
+    experiment: str
     sweep: str
     cell: str
     cell_dir: Path
@@ -81,7 +85,7 @@ class CellExport:
 
 @dataclass
 class ExportSummary:
-    """What an export did: the store, experiment ids per sweep and the cells per outcome."""
+    """What an export did: the store, experiment ids by name and the cells per outcome."""
 
     uri: str
     experiments: dict[str, str] = field(default_factory=dict)
@@ -220,8 +224,10 @@ def _read_cell(root: Path, cell_dir: Path, report: Path | None) -> CellExport:
     for key in ("seeds", "refit_seeds"):
         if record.get(key) is not None:
             params.update(flatten_params(record[key], key))
+    sweep_dir = cell_dir.parent
+    reference = sweep_dir.name == sweep and sweep_dir.parent.name == _REFERENCE_FOLDER
     return CellExport(
-        sweep=sweep, cell=str(status["cell"]), cell_dir=cell_dir, status=str(status["status"]),
+        experiment=f"{_REFERENCE_FOLDER}/{sweep}" if reference else sweep, sweep=sweep, cell=str(status["cell"]), cell_dir=cell_dir, status=str(status["status"]),
         reason=str(status.get("reason") or ""), start_ms=_ms(status.get("started")),
         end_ms=_ms(status.get("finished")), params=params, metrics=metrics,
         tags=_tags(status, record, _hash_files(hashed + figures)),
@@ -250,11 +256,11 @@ def collect_exports(dirs: Sequence[str | os.PathLike], report: str | os.PathLike
         cells.extend(_read_cell(root, d, report_dir) for d in found)
     seen: dict[tuple[str, str], Path] = {}
     for c in cells:
-        other = seen.setdefault((c.sweep, c.cell), c.cell_dir)
+        other = seen.setdefault((c.experiment, c.cell), c.cell_dir)
         if other != c.cell_dir:
             raise MlflowExportError(f"{c.cell_dir}: sweep {c.sweep!r} cell {c.cell!r} is also in "
                                     f"{other}; export these results folders to separate stores")
-    return sorted(cells, key=lambda c: (c.sweep, c.cell))
+    return sorted(cells, key=lambda c: (c.experiment, c.cell))
 
 
 @contextmanager
@@ -300,19 +306,18 @@ def open_tracking_store(uri: str):
     return client
 
 
-def _artifact_location(uri: str, sweep: str) -> str | None:
+def _artifact_location(uri: str, name: str) -> str | None:
     """Artifacts next to a local SQLite store (MLflow's client default is ./mlruns of the cwd)."""
     if not uri.startswith("sqlite:///") or uri.endswith(":memory:"):
         return None
-    return (Path(uri[len("sqlite:///"):]).resolve().parent / "mlflow-artifacts" / _slug(sweep)).as_uri()
+    return (Path(uri[len("sqlite:///"):]).resolve().parent / "mlflow-artifacts" / _slug(name)).as_uri()
 
 
-def _experiment_id(client, uri: str, sweep: str) -> str:
-    exp = client.get_experiment_by_name(sweep)
+def _experiment_id(client, uri: str, name: str) -> str:
+    exp = client.get_experiment_by_name(name)
     if exp is None:
-        return client.create_experiment(sweep, artifact_location=_artifact_location(uri, sweep),
-                                        tags={"regen.sweep": sweep,
-                                              "mlflow.note.content": f"regen_bench sweep {sweep}"})
+        return client.create_experiment(name, artifact_location=_artifact_location(uri, name),
+                                        tags={"mlflow.note.content": f"regen_bench sweep {name}"})
     if exp.lifecycle_stage == "deleted":
         client.restore_experiment(exp.experiment_id)
     return exp.experiment_id
@@ -370,19 +375,20 @@ def export_records(dirs: Sequence[str | os.PathLike], uri: str | None = DEFAULT_
     cells = collect_exports(dirs, report)
     client = open_tracking_store(uri)
     summary = ExportSummary(uri=uri)
-    for sweep in sorted({c.sweep for c in cells}):
-        summary.experiments[sweep] = _experiment_id(client, uri, sweep)
-    existing = {sweep: _active_runs(client, exp) for sweep, exp in summary.experiments.items()}
+    for name in sorted({c.experiment for c in cells}):
+        summary.experiments[name] = _experiment_id(client, uri, name)
+    existing = {name: _active_runs(client, exp) for name, exp in summary.experiments.items()}
     for cell in cells:
-        old = existing[cell.sweep].get(cell.cell, [])
+        old = existing[cell.experiment].get(cell.cell, [])
+        label = f"{cell.experiment}/{cell.cell}"
         if len(old) == 1 and old[0].data.tags.get("regen.record_hash") == cell.tags["regen.record_hash"]:
-            summary.unchanged.append(f"{cell.sweep}/{cell.cell}")
+            summary.unchanged.append(label)
             continue
-        run_id = _log_run(client, summary.experiments[cell.sweep], cell)
+        run_id = _log_run(client, summary.experiments[cell.experiment], cell)
         for run in old:
             client.delete_run(run.info.run_id)
-        (summary.updated if old else summary.created).append(f"{cell.sweep}/{cell.cell}")
-        log.info("mlflow: %s/%s -> run %s (%s)", cell.sweep, cell.cell, run_id, cell.status)
+        (summary.updated if old else summary.created).append(label)
+        log.info("mlflow: %s -> run %s (%s)", label, run_id, cell.status)
     log.info("mlflow: %d created, %d updated, %d unchanged in %s", len(summary.created),
              len(summary.updated), len(summary.unchanged), uri)
     return summary
