@@ -11,7 +11,9 @@ Shapes: demonstrations and trajectories are ``(n_steps, n_dofs)``; weights are D
 >>> robot_now = filt.predict_current(dofs=np.arange(D // 2, D))
 """
 from .basis import BASIS_KINDS, BasisModel, GaussianBasis, PolynomialBasis, SigmoidalBasis, make_basis
+from . import ensemble
 from .ekf import FactoredCovariance
+from .ensemble_filter import ENSEMBLE_INITS, EnsembleFilter, ParticleFilter
 from .filter import BipFilter, StepResult
 from .noise import estimate_observation_noise
 from .primitive import Primitive, fit_primitive, fit_weights
@@ -29,6 +31,10 @@ __all__ = [
     "fit_weights",
     "estimate_observation_noise",
     "BipFilter",
+    "EnsembleFilter",
+    "ParticleFilter",
+    "ENSEMBLE_INITS",
+    "ensemble",
     "StepResult",
     "FactoredCovariance",
     "BasisScore",

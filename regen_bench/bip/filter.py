@@ -20,7 +20,7 @@ import numpy as np
 from . import ekf
 from .primitive import Primitive
 
-__all__ = ["BipFilter", "StepResult", "MODES", "IMPLS"]
+__all__ = ["BipFilter", "StepResult", "MeanGeneration", "MODES", "IMPLS"]
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +42,43 @@ class StepResult(NamedTuple):
     weight_cov: object
 
 
-class BipFilter:
+class MeanGeneration:
+    """Trajectory generation from a filter's state estimate ``self._mean`` ``[phase, velocity, w]``
+    (shared by :class:`BipFilter` and the sampling filters of :mod:`regen_bench.bip.ensemble_filter`;
+    needs ``primitive``, ``_mean``, ``_n_dofs`` and ``_b``)."""
+
+    def generate(self, n_samples: int = 1, phase_lookahead: float = 0.0, dofs=None) -> np.ndarray:
+        """Trajectory from the posterior mean weights on ``linspace(target, 1, n_samples)``,
+        ``target = clip(phase + phase_lookahead, 0, 1)``.
+
+        Returns ``(n_samples, D)`` (or ``(n_samples, len(dofs))``).
+        """
+        n = int(n_samples)
+        if n < 1:
+            raise ValueError(f"n_samples: expected a positive integer, found {n_samples!r}")
+        target = min(max(self._mean[0] + float(phase_lookahead), 0.0), 1.0)
+        w = self._mean[2:].reshape(self._n_dofs, self._b)
+        if dofs is not None:
+            w = w[np.asarray(dofs)]
+        if n == 1:
+            return (w @ self.primitive.basis.evaluate(target)[0])[None, :]
+        return self.primitive.basis.values(np.linspace(target, 1.0, n)) @ w.T
+
+    def generation_domain(self, n_samples: int = 1, phase_lookahead: float = 0.0) -> np.ndarray:
+        """Phases of :meth:`generate` -> ``(n_samples,)``."""
+        target = min(max(self._mean[0] + float(phase_lookahead), 0.0), 1.0)
+        return np.linspace(target, 1.0, int(n_samples))
+
+    def predict_current(self, dofs=None) -> np.ndarray:
+        """Basis projection at the current phase -> ``(D,)`` (or ``(len(dofs),)``): what the
+        controlled agent executes now."""
+        w = self._mean[2:].reshape(self._n_dofs, self._b)
+        if dofs is not None:
+            w = w[np.asarray(dofs)]
+        return w @ self.primitive.basis.evaluate(self._mean[0])[0]
+
+
+class BipFilter(MeanGeneration):
     """Phase-augmented EKF over a :class:`~regen_bench.bip.primitive.Primitive`.
 
     Parameters
@@ -114,7 +150,14 @@ class BipFilter:
             self._core0[2:, 2:] = c_w
         self.reset()
 
+    kind = "ekf"
+
     # ------------------------------------------------------------------ state
+    def reseed(self) -> None:
+        """Same as :meth:`reset` (the EKF draws no random numbers; the sampling filters restart
+        their random stream here)."""
+        self.reset()
+
     def reset(self) -> None:
         """Back to the prior: phase ``initial_phase``, velocity ``phase_velocity_mean``."""
         p = self.primitive
@@ -253,34 +296,3 @@ class BipFilter:
             return None
         p = self._predicted
         return ekf.measurement_jacobian(self.primitive.basis, p[0], p[2:], self._n_dofs)
-
-    # ------------------------------------------------------------------ generation
-    def generate(self, n_samples: int = 1, phase_lookahead: float = 0.0, dofs=None) -> np.ndarray:
-        """Trajectory from the posterior mean weights on ``linspace(target, 1, n_samples)``,
-        ``target = clip(phase + phase_lookahead, 0, 1)``.
-
-        Returns ``(n_samples, D)`` (or ``(n_samples, len(dofs))``).
-        """
-        n = int(n_samples)
-        if n < 1:
-            raise ValueError(f"n_samples: expected a positive integer, found {n_samples!r}")
-        target = min(max(self._mean[0] + float(phase_lookahead), 0.0), 1.0)
-        w = self._mean[2:].reshape(self._n_dofs, self._b)
-        if dofs is not None:
-            w = w[np.asarray(dofs)]
-        if n == 1:
-            return (w @ self.primitive.basis.evaluate(target)[0])[None, :]
-        return self.primitive.basis.values(np.linspace(target, 1.0, n)) @ w.T
-
-    def generation_domain(self, n_samples: int = 1, phase_lookahead: float = 0.0) -> np.ndarray:
-        """Phases of :meth:`generate` -> ``(n_samples,)``."""
-        target = min(max(self._mean[0] + float(phase_lookahead), 0.0), 1.0)
-        return np.linspace(target, 1.0, int(n_samples))
-
-    def predict_current(self, dofs=None) -> np.ndarray:
-        """Basis projection at the current phase -> ``(D,)`` (or ``(len(dofs),)``): what the
-        controlled agent executes now."""
-        w = self._mean[2:].reshape(self._n_dofs, self._b)
-        if dofs is not None:
-            w = w[np.asarray(dofs)]
-        return w @ self.primitive.basis.evaluate(self._mean[0])[0]

@@ -1,0 +1,200 @@
+"""EnKF and particle-filter BIPs: numeric cores, wrappers, and the statistical test of the
+reference README (../shared/reference/intprim/ensemble/README.md) per case and filter."""
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from regen_bench.bip import EnsembleFilter, ParticleFilter, ekf, ensemble, fit_primitive, make_basis
+from regen_bench.bip import golden_ensemble as ge
+
+REF = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "intprim"
+HAVE_REF = (REF / "ensemble" / "ensemble_small.npz").is_file()
+
+
+def _require_reference():
+    if HAVE_REF:
+        return
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI=true but the reference folder {REF / 'ensemble'} is missing")
+    pytest.skip("reference folder ../shared/reference/intprim/ensemble not available")
+
+
+@pytest.fixture(scope="module")
+def cases():
+    _require_reference()
+    out = {}
+    for case in ge.ENSEMBLE_CASES:
+        inputs, _, stats = ge.load_ensemble_case(REF, case)
+        out[case] = (inputs, stats, ge.reference_primitive(inputs, stats))
+    return out
+
+
+@pytest.mark.parametrize("variant", sorted(ge.VARIANTS))
+@pytest.mark.parametrize("case", ge.ENSEMBLE_CASES)
+def test_reference_mode_matches_reference_statistics(cases, case, variant):
+    inputs, stats, prim = cases[case]
+    recs = ge.compare_variant(prim, inputs, stats, case, variant, "reference", range(200))
+    expected = set(ge.ARRAYS) - (set() if case == "cyclic" else {"phase_unwrapped"})
+    assert {r["array"] for r in recs} == expected
+    bad = [r for r in recs if not r["ok"]]
+    assert not bad, bad
+
+
+def test_robust_mode_is_told_apart(cases):
+    # the test has power: the textbook perturbations N(0, R) change the EnKF's statistics
+    inputs, stats, prim = cases["small"]
+    recs = ge.compare_variant(prim, inputs, stats, "small", "enkf_prior200", "robust", range(60))
+    assert not next(r for r in recs if r["array"] == "phase")["ok"]
+
+
+def test_latent_reference_pf_never_learns_but_robust_does(cases):
+    # reference: every density underflows, so the weights stay the prior mean exactly
+    inputs, stats, prim = cases["latent"]
+    ref = ge.run_seeds(prim, inputs, stats, "pf_demos", "reference", range(3))
+    np.testing.assert_allclose(ref["final_weights"], np.broadcast_to(prim.mean, ref["final_weights"].shape),
+                               atol=1e-12)
+    rob = ge.run_seeds(prim, inputs, stats, "pf_demos", "robust", range(3))
+    assert np.max(np.abs(rob["final_weights"] - prim.mean)) > 1e-3
+
+
+# ---------------------------------------------------------------------------- cores, no reference
+
+
+def _textbook_update(x2, w, hx, innov, noise):
+    """EnKF with explicit matrices (columns = members), for comparison."""
+    x = np.concatenate([x2, w], axis=1).T
+    e = x.shape[1]
+    a = x - x.mean(axis=1, keepdims=True)
+    ha = (hx - hx.mean(axis=0)).T
+    c = ha @ ha.T / (e - 1) + np.diag(noise)
+    k = a @ ha.T / (e - 1) @ np.linalg.inv(c)
+    out = (x + k @ innov.T).T
+    return out[:, :2], out[:, 2:]
+
+
+@pytest.mark.parametrize("e,r", [(30, 3), (10, 8), (6, 12)])  # gain form, r x r Cholesky, push-through
+def test_enkf_update_equals_textbook(e, r):
+    rng = np.random.default_rng(e * 100 + r)
+    x2, w = rng.normal(size=(e, 2)), rng.normal(size=(e, 40))
+    hx, innov = rng.normal(size=(e, r)), rng.normal(size=(e, r))
+    noise = rng.uniform(0.1, 1.0, r)
+    got = ensemble.enkf_update(x2, w, hx, innov, noise)
+    want = _textbook_update(x2, w, hx, innov, noise)
+    for g, t in zip(got, want):
+        np.testing.assert_allclose(g, t, rtol=1e-9, atol=1e-12)
+
+
+def test_systematic_resample():
+    w = np.array([0.1, 0.0, 0.6, 0.3])
+    assert ensemble.systematic_resample(w, 0.2).tolist() == [0, 2, 2, 3]
+    assert ensemble.systematic_resample(w, 0.5).tolist() == [2, 2, 2, 3]
+    assert ensemble.systematic_resample(np.full(4, 0.25), 0.0).tolist() == [0, 1, 2, 3]
+    counts = np.bincount(ensemble.systematic_resample(np.full(5, 0.2), 0.999), minlength=5)
+    assert counts.tolist() == [1, 1, 1, 1, 1]
+
+
+def test_log_weights_and_density():
+    lw = ensemble.normalise_log_weights(np.array([-1000.0, -1001.0, -2000.0]))
+    assert np.isclose(np.exp(lw).sum(), 1.0) and lw[0] > lw[1] > lw[2]
+    with pytest.raises(FloatingPointError):
+        ensemble.normalise_log_weights(np.full(3, -np.inf))
+    hx = np.array([[0.0], [10.0]])
+    dens = ensemble.reference_density_weights(np.full(2, 0.5), hx, np.zeros(1), np.array([1e-4]))
+    assert dens[1] < 1e-200 and np.isclose(dens.sum(), 1.0)  # the far particle underflows
+
+
+def _toy_primitive(n_demos=12, n_dofs=4, seed=0, cyclic=False):
+    rng = np.random.default_rng(seed)
+    demos = []
+    for _ in range(n_demos):
+        t = int(rng.integers(30, 50))
+        p = np.linspace(0, 1, t)[:, None]
+        a = rng.normal(1.0, 0.2, n_dofs)
+        demos.append(a * np.sin(2 * np.pi * p + np.arange(n_dofs)) + 0.01 * rng.normal(size=(t, n_dofs)))
+    return fit_primitive(demos, make_basis("gaussian", 6, 0.03), cyclic=cyclic), demos
+
+
+def test_prior_samples_in_span_with_the_prior_covariance():
+    prim, _ = _toy_primitive()
+    v, c = ekf.weight_subspace(np.asarray(prim.weights))
+    w = ensemble.sample_prior_weights(np.asarray(prim.mean), v, c, 20000, np.random.default_rng(1))
+    dev = w - prim.mean
+    np.testing.assert_allclose(dev - (dev @ v) @ v.T, 0.0, atol=1e-10)   # in the demos' span
+    np.testing.assert_allclose(np.cov(w, rowvar=False), prim.cov, atol=0.05 * np.abs(prim.cov).max())
+
+
+@pytest.mark.parametrize("cls", [EnsembleFilter, ParticleFilter])
+@pytest.mark.parametrize("mode", ["robust", "reference"])
+def test_filters_track_a_demo_and_are_seeded(cls, mode):
+    prim, demos = _toy_primitive()
+    test = demos[3]
+    runs = []
+    for _ in range(2):
+        f = cls(prim, mode=mode, n_members=40, init="prior", seed=7)
+        phases = [f.step(y[:2]).phase for y in test]
+        runs.append((phases, f.predict_current(dofs=[2, 3])))
+    assert runs[0][0] == runs[1][0]  # same seed, same numbers
+    assert 0.0 <= min(runs[0][0]) and max(runs[0][0]) <= 1.0
+    assert runs[0][0][-1] > 0.6     # it localises towards the end of the demonstration
+    err = np.abs(runs[0][1] - test[-1, 2:]).max()
+    assert err < 0.5 * np.abs(test[:, 2:]).max()
+    f = cls(prim, mode=mode, n_members=40, init="prior", seed=8)
+    assert [f.step(y[:2]).phase for y in test] != runs[0][0]
+
+
+def test_reseed_restarts_the_stream_and_reset_continues_it():
+    prim, demos = _toy_primitive()
+    f = EnsembleFilter(prim, seed=3)
+    a = [f.step(y[:2]).phase for y in demos[0][:5]]
+    f.reset()
+    b = [f.step(y[:2]).phase for y in demos[0][:5]]
+    f.reseed()
+    c = [f.step(y[:2]).phase for y in demos[0][:5]]
+    assert a == c and a != b
+
+
+def test_members_from_demos_and_bad_sizes():
+    prim, _ = _toy_primitive(n_demos=12)
+    f = EnsembleFilter(prim)
+    assert f.n_members == 12
+    np.testing.assert_array_equal(f.members[1], prim.weights)
+    p = ParticleFilter(prim, n_members=30)
+    np.testing.assert_array_equal(p.members[1][12:24], prim.weights)
+    with pytest.raises(ValueError, match="bip.ensemble_size"):
+        EnsembleFilter(prim, n_members=1, init="prior")
+    with pytest.raises(ValueError, match=r"bip.n_particles.*\(12\), found 5"):
+        ParticleFilter(prim, n_members=5)
+    with pytest.raises(ValueError, match="init"):
+        EnsembleFilter(prim, init="bogus")
+
+
+def test_robust_pf_roughens_in_the_span_and_weights_the_estimate():
+    prim, demos = _toy_primitive()
+    f = ParticleFilter(prim, n_members=60, init="demos", seed=2)
+    for y in demos[5]:
+        f.step(y[:2])
+    assert f.n_resampled > 0
+    x2, w = f.members
+    assert np.unique(w.round(12), axis=0).shape[0] > 12   # roughened: not just copies of demos
+    v, _ = ekf.weight_subspace(np.asarray(prim.weights))
+    dev = w - prim.mean
+    np.testing.assert_allclose(dev - (dev @ v) @ v.T, 0.0, atol=1e-9)
+    wts = f.importance_weights
+    np.testing.assert_allclose(f.weight_mean, wts @ w)
+    cov = np.asarray(f.weight_covariance())
+    np.testing.assert_allclose(cov, (w - wts @ w).T * wts @ (w - wts @ w), atol=1e-12)
+
+
+def test_step_all_spread_and_cyclic_wrap():
+    prim, demos = _toy_primitive(cyclic=True)
+    f = EnsembleFilter(prim, n_members=30, init="prior", seed=0)
+    phases = [f.step_all(demos[0][0]).phase]
+    phases += [f.step(y[:2]).phase for y in np.concatenate([demos[0], demos[1]])[1:]]
+    assert np.sum(np.diff(phases) < -0.5) == 1   # wrapped once, into the second cycle
+    assert phases[-1] > 0.8
+    spread = f.trajectory_spread(5, dofs=[2, 3])
+    assert spread.shape == (5, 2) and np.all(spread >= 0)
+    with pytest.raises(ValueError, match="robust"):
+        EnsembleFilter(prim, mode="reference").step_all(demos[0][0])
