@@ -221,7 +221,16 @@ def load_search(hit):
 
 
 def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
-    cfg = {"representation": representation, "level": spec.level, "bip": spec.bip,
+    """Key of the library stage (and so of the optimal-classification metrics read from it).
+
+    The bip config enters whole, except the filter/library options (``bip.options``): only the
+    ones the chosen filter reads and that differ from their defaults, so the thesis setting
+    keeps the keys it had before those options existed."""
+    from regen_bench.bip.options import FILTER_DEFAULTS, filter_settings
+
+    bip = {k: v for k, v in spec.bip.items() if k not in FILTER_DEFAULTS}
+    bip.update(filter_settings(spec.bip))
+    cfg = {"representation": representation, "level": spec.level, "bip": bip,
            "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
     return stage_key("library", STAGE_VERSIONS["library"], cfg, fingerprint=data_key, seed=spec.seed)
 
@@ -231,6 +240,7 @@ def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: s
     """Fit the per-class BIP library on the training split; returns (CacheHit, key)."""
     from regen_bench.pipeline import build_library, collect_demos
     from regen_bench.pipeline.artifacts import save_library
+    from regen_bench.pipeline.library import SINGLE_CLASS, collect_single
 
     key = library_key(spec, representation, data_key)
     bcfg = bip_config(spec)
@@ -238,10 +248,12 @@ def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: s
     def compute(directory: Path):
         demos, offsets = collect_demos(prep.segments, observed_rep, controlled_rep, prep.train_idx,
                                        len(prep.class_names))
-        lib = build_library(demos, offsets, prep.class_names, prep.class_cyclic,
-                            observed_rep[0].shape[1], bcfg)
-        save_library(directory, demos, offsets, prep.class_names, prep.class_cyclic,
-                     observed_rep[0].shape[1], bcfg, lib)
+        names, cyclic = prep.class_names, prep.class_cyclic
+        if bcfg.library == "single":  # one primitive over all training interactions
+            demos, offsets = collect_single(demos, offsets)
+            names, cyclic = (SINGLE_CLASS,), (bool(all(prep.class_cyclic)),)
+        lib = build_library(demos, offsets, names, cyclic, observed_rep[0].shape[1], bcfg)
+        save_library(directory, demos, offsets, names, cyclic, observed_rep[0].shape[1], bcfg, lib)
         return {"basis": list(lib.basis_choice), "n_demos": list(lib.n_demos)}
 
     return cache.get_or_compute("library", key, compute), key
@@ -255,4 +267,16 @@ def bip_config(spec: CellSpec):
                      candidates=tuple(tuple(c) for c in b["candidates"]),
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
                      controlled_noise=float(b["controlled_noise"]),
-                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", True)))
+                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", True)),
+                     **bip_filter_options(b), seed=derive_seed(spec.seed, "bip-filter"))
+
+
+def bip_filter_options(b: dict) -> dict:
+    """The filter/library options of a bip config dict (absent: their defaults) as BipConfig fields."""
+    from regen_bench.bip.options import FILTER_DEFAULTS
+
+    out = {k: b.get(k, v) for k, v in FILTER_DEFAULTS.items()}
+    for k in ("ensemble_size", "n_particles"):
+        out[k] = None if out[k] is None else int(out[k])
+    out["resample_ratio"], out["roughening"] = float(out["resample_ratio"]), float(out["roughening"])
+    return out

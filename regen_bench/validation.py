@@ -146,6 +146,13 @@ def _bip_candidates(group: dict, config: dict) -> Iterable[str]:
             yield f"{where}: scale expected a number > 0 for a {kind} basis, got {scale!r}"
 
 
+def _bip_filter(group: dict, config: dict) -> Iterable[str]:
+    from regen_bench.bip.options import bip_config_problems
+
+    seg = config.get("segmentation")
+    return bip_config_problems(group, seg.get("setting") if isinstance(seg, dict) else None)
+
+
 #: domain bounds the networks can use: (lowest low, highest high, integer?)
 SPACE_LIMITS = {"lr": (0.0, None, False), "dropout": (0.0, 1.0, False), "latent_dim": (1, None, True),
                 "lam": (0.0, None, False)}
@@ -223,7 +230,7 @@ CHECKS: dict[str, list] = {
     "bip": [one_of("mode", ("robust", "reference")), one_of("criterion", ("aic", "bic")),
             number("process_var", low=0), number("noise_scale", low=0, low_open=True),
             number("controlled_noise", low=0, low_open=True), number("noise_floor", low=0, optional=True),
-            flag("anchor", optional=True), _bip_candidates],
+            flag("anchor", optional=True), _bip_candidates, _bip_filter],
     "gating": [number("y_threshold", low=0, high=1), number("delta_threshold", low=0, high=1)],
     "tuning": [one_of("sampler", ("random",)), text("storage", optional=True, nullable=True), _tuning_space],
     "data": [text("name"), one_of("loader", sorted(LOADERS)), number("target_fps", low=0, low_open=True),

@@ -133,7 +133,9 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
         sq, sq_m, covered, n_steps, bip = [], [], 0, 0, []
         gen = []
         for x, c, c_m, y in zip(observed, controlled, controlled_m, targets):
-            probs = np.eye(K)[np.asarray(y, dtype=np.int64)] if mode == "optimal" else None
+            # a single library has no classes to choose: both modes run the same (gate-free) pipeline
+            optimal = mode == "optimal" and not pipeline.library.single
+            probs = np.eye(K)[np.asarray(y, dtype=np.int64)] if optimal else None
             run = run_interaction(pipeline, x, c[0], probs=probs)
             sq.append(((run.commands - c) ** 2).ravel())
             cmd_m = pipeline.controlled_norm.inverse_transform(run.commands)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from regen_bench.bip.options import FILTER_DEFAULTS
 from regen_bench.pipeline.gating import GateConfig
 from regen_bench.pipeline.library import BipConfig, PrimitiveLibrary, fit_noise
 
@@ -33,7 +34,8 @@ def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observe
         "config": {"mode": config.mode, "criterion": config.criterion,
                    "candidates": [list(c) for c in config.candidates],
                    "process_var": config.process_var, "noise_scale": config.noise_scale,
-                   "controlled_noise": config.controlled_noise, "noise_floor": config.noise_floor, "anchor": config.anchor},
+                   "controlled_noise": config.controlled_noise, "noise_floor": config.noise_floor, "anchor": config.anchor,
+                   **{k: getattr(config, k) for k in (*FILTER_DEFAULTS, "seed")}},
         "selection": library.selection,
     })
 
@@ -63,7 +65,8 @@ def load_library(directory: Path) -> PrimitiveLibrary:
     config = BipConfig(mode=c["mode"], criterion=c["criterion"],
                        candidates=tuple(tuple(x) for x in c["candidates"]), process_var=c["process_var"],
                        noise_scale=c["noise_scale"], controlled_noise=c["controlled_noise"],
-                       noise_floor=c.get("noise_floor", 1e-3), anchor=bool(c.get("anchor", True)))
+                       noise_floor=c.get("noise_floor", 1e-3), anchor=bool(c.get("anchor", True)),
+                       seed=int(c.get("seed", 0)), **{k: c.get(k, v) for k, v in FILTER_DEFAULTS.items()})
     prims = []
     n_dofs = None
     for k, spec in enumerate(meta["basis"]):

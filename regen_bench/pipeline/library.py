@@ -15,9 +15,15 @@ from typing import Sequence
 
 import numpy as np
 
-from regen_bench.bip import BipFilter, estimate_observation_noise, fit_primitive, make_basis, select_basis
+from regen_bench.bip import estimate_observation_noise, fit_primitive, make_basis, select_basis
+from regen_bench.bip.ensemble_filter import check_members
+from regen_bench.bip.options import FILTER_DEFAULTS, make_filter, validate_bip_config
 
-__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "build_library", "fit_noise"]
+__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "collect_single", "build_library", "fit_noise",
+           "SINGLE_CLASS"]
+
+#: the one class of a ``library: single`` library
+SINGLE_CLASS = "all"
 
 log = logging.getLogger(__name__)
 
@@ -25,6 +31,10 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class BipConfig:
     """BIP settings; ``candidates`` are ``(type, degree, scale)`` triples.
+
+    filter, ensemble_init, ensemble_size, n_particles, resample_ratio, roughening, library:
+    see :mod:`regen_bench.bip.options`; seed: of the sampling filters' random streams (the
+    filter of primitive ``k`` uses ``SeedSequence([seed, k])``).
 
     anchor: when a primitive starts, condition it once on every DOF, i.e. on the
     observed agent AND the controlled agent's current pose, which a robot knows
@@ -41,8 +51,17 @@ class BipConfig:
     controlled_noise: float = 1e4
     noise_floor: float = 1e-3
     anchor: bool = True
+    filter: str = "ekf"
+    ensemble_init: str = "demos"
+    ensemble_size: int | None = None
+    n_particles: int | None = None
+    resample_ratio: float = 0.5
+    roughening: float = 0.1
+    library: str = "per_class"
+    seed: int = 0
 
     def __post_init__(self):
+        validate_bip_config({k: getattr(self, k) for k in FILTER_DEFAULTS})
         if self.mode not in ("robust", "reference"):
             raise ValueError(f"bip.mode must be 'robust' or 'reference', got {self.mode!r}")
         if self.criterion not in ("aic", "bic"):
@@ -69,14 +88,23 @@ class PrimitiveLibrary:
     def n_dofs(self) -> int:
         return self.n_observed + self.n_controlled
 
-    def make_filter(self, k: int) -> BipFilter:
-        """A fresh filter on primitive ``k`` observing the first ``n_observed`` DOFs."""
+    @property
+    def single(self) -> bool:
+        """One primitive over all interactions: no classifier and no gate choose it."""
+        return self.config.library == "single"
+
+    def make_filter(self, k: int):
+        """A fresh filter (``config.filter``) on primitive ``k`` observing the first
+        ``n_observed`` DOFs; a sampling filter's stream is seeded by ``[config.seed, k]``."""
         prim = self.primitives[k]
         if prim is None:
             raise ValueError(f"class {self.class_names[k]!r} has no primitive (too few training demos)")
-        return BipFilter(prim, observed_dofs=np.arange(self.n_observed), mode=self.config.mode,
-                         process_var=self.config.process_var, noise_scale=self.config.noise_scale,
-                         controlled_noise=self.config.controlled_noise)
+        c = self.config
+        return make_filter(c.filter, prim, np.arange(self.n_observed), mode=c.mode, process_var=c.process_var,
+                           noise_scale=c.noise_scale, controlled_noise=c.controlled_noise,
+                           seed=np.random.SeedSequence([int(c.seed), int(k)]), ensemble_init=c.ensemble_init,
+                           ensemble_size=c.ensemble_size, n_particles=c.n_particles,
+                           resample_ratio=c.resample_ratio, roughening=c.roughening)
 
 
 def collect_demos(segments: Sequence[Sequence], observed: Sequence[np.ndarray],
@@ -99,6 +127,12 @@ def collect_demos(segments: Sequence[Sequence], observed: Sequence[np.ndarray],
             demos[seg.label].append(both[seg.start:seg.stop])
             offsets[seg.label].append(tuple(float(v) for v in seg.phase_span()))
     return demos, offsets
+
+
+def collect_single(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Sequence[tuple]]):
+    """``library: single``: every class's demonstrations pooled into one class -> ``(demos, offsets)``
+    with one entry (a list of ``(n_steps, D)`` arrays and their phase spans)."""
+    return [[d for per in demos for d in per]], [[o for per in offsets for o in per]]
 
 
 def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Sequence[tuple]],
@@ -127,6 +161,9 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
         else:
             t, deg, s = cands[0]
             basis = make_basis(t, degree=deg, scale=s)
+        if config.filter != "ekf":  # a size the demonstrations cannot fill fails here, not mid-evaluation
+            check_members(config.filter, (config.ensemble_size if config.filter == "enkf" else config.n_particles)
+                          or len(d), len(d), config.ensemble_init)
         noise = fit_noise(d, basis, list(offsets[k]), config.noise_floor)
         prim = fit_primitive(d, basis, phase_offsets=list(offsets[k]), cyclic=bool(cyclic[k]), noise=noise)
         prims.append(prim)

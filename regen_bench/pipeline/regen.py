@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from regen_bench.pipeline.artifacts import load_library
-from regen_bench.pipeline.gating import GateConfig, decide_gate
+from regen_bench.pipeline.gating import GateConfig, GateDecision, decide_gate
 from regen_bench.pipeline.library import PrimitiveLibrary
 
 __all__ = ["StepOutput", "Perception", "MtlPerception", "SeparatePerception", "RawPerception",
@@ -163,6 +163,8 @@ class Conditioner:
         self.inferred_last = False
         self.phase: float | None = None
         self.command = np.array(initial_command_normalised, dtype=np.float64)
+        for filt in self._filters.values():  # sampling filters: an interaction's stream starts afresh
+            filt.reseed()
         # the controlled agent's representation of its current pose (latent: encoded once)
         self.rep_prev = self.perception.represent_controlled(self.command)
         self._anchor = np.empty(self.library.n_observed + self.library.n_controlled)
@@ -173,8 +175,11 @@ class Conditioner:
     def step(self, rep_t: np.ndarray, probs_t: np.ndarray):
         """One step -> (decision, phase, command ``(D_c,)`` normalised, bip seconds)."""
         prev = self.current if self.inferred_last else None
-        decision = decide_gate(probs_t, prev, self.phase if self.inferred_last else None,
-                               self.library.cyclic, self.gate)
+        if self.library.single:  # one primitive over every interaction: no classifier, no gate
+            decision = GateDecision(0, "single")
+        else:
+            decision = decide_gate(probs_t, prev, self.phase if self.inferred_last else None,
+                                   self.library.cyclic, self.gate)
         k = decision.primitive
         if not self._usable(k):
             self.inferred_last = False

@@ -291,7 +291,7 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
             "seconds": float(status.get("seconds") or 0.0),
             "target_fps": _target_fps(record), "class_names": _class_names(record),
             "best_params": record.get("best_params"), "search_space": record.get("search_space"),
-            "record": record,
+            "record": record, "bip_variant": _bip_variant(record),
         }
         if info["status"] == "done":
             path = cell_dir / "metrics.csv"
@@ -363,20 +363,33 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
     )
 
 
+def _bip_variant(record: dict) -> str:
+    """``"filter=enkf"``, ``"library=single"``... from a record's axes; "" for the thesis BIP setting."""
+    axes = record.get("axes") or {}
+    parts = [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
+             if axes.get(k) not in (None, default)]
+    return " ".join(parts)
+
+
 def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
-    """Tell apart cells of one configuration whose seeds overlap (see module doc)."""
+    """Tell apart cells of one configuration whose seeds overlap (see module doc); a cell with a
+    non-thesis BIP filter or library is a variant of its own, labelled by it."""
     records = records.copy()
+    if "bip_variant" not in records:
+        records["bip_variant"] = ""
+    records["variant"] = records["bip_variant"].fillna("").astype(str)
     seeds = {cid: set(g["seed"].tolist()) for cid, g in metrics.groupby("cell_id")} \
         if not metrics.empty else {}
-    for _, group in records.groupby(["data", "model", "segmentation"], sort=False):
+    for _, group in records.groupby(["data", "model", "segmentation", "variant"], sort=False):
         if len(group) < 2:
             continue
         sets = [seeds.get(cid, set()) for cid in group["cell_id"]]
         overlap = any(sets[i] & sets[j] for i in range(len(sets)) for j in range(i + 1, len(sets)))
         if overlap:
             sweeps = group["sweep"]
-            labels = sweeps if sweeps.nunique() == len(group) else group["cell_id"]
-            records.loc[group.index, "variant"] = labels.astype(str).values
+            labels = (sweeps if sweeps.nunique() == len(group) else group["cell_id"]).astype(str)
+            records.loc[group.index, "variant"] = [" ".join(p for p in (v, lab) if p)
+                                                   for v, lab in zip(group["variant"], labels)]
     return records
 
 

@@ -26,8 +26,9 @@ _HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "
 
 
 def cell_axes(spec) -> dict:
-    """The grid axes of a cell: data, segmentation and model names."""
-    return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name}
+    """The grid axes of a cell: data, segmentation and model names, the BIP filter and library."""
+    return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name,
+            "filter": str(spec.bip.get("filter", "ekf")), "library": str(spec.bip.get("library", "per_class"))}
 
 
 def capture_environment() -> dict:
