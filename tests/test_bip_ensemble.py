@@ -31,6 +31,7 @@ def cases():
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sorted(ge.VARIANTS))
 @pytest.mark.parametrize("case", ge.ENSEMBLE_CASES)
 def test_reference_mode_matches_reference_statistics(cases, case, variant):

@@ -38,13 +38,19 @@ def parse_args(argv):
     p.add_argument("--steps", type=int, default=40, help="timed steps per trial")
     p.add_argument("--warmup", type=int, default=5)
     p.add_argument("--trials", type=int, default=5, help="fresh filters per configuration; lowest median kept")
-    p.add_argument("--impls", nargs="+", default=["regen", "dense"], choices=["regen", "dense"])
+    p.add_argument("--impls", nargs="+", default=["regen", "dense", "enkf", "pf"],
+                   choices=["regen", "dense", "enkf", "pf"])
+    p.add_argument("--members", type=int, nargs="+", default=[25, 200],
+                   help="ensemble members / particles of the enkf and pf rows (drawn from the prior)")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads (0: leave as is)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("sweeps") / "bench")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     p.add_argument("--reference", type=Path, default=None,
                    help="reference folder: also compare every case/mode/quantity with it")
+    p.add_argument("--distances", type=int, default=0, metavar="SEEDS",
+                   help="with --reference: also the EnKF/PF robust-vs-reference and vs-EKF phase distances "
+                        "over SEEDS seeds per case and variant")
     p.add_argument("--no-plot", action="store_true")
     return p.parse_args(argv)
 
@@ -86,7 +92,7 @@ def time_filter(filt, test: np.ndarray, warmup: int, steps: int) -> np.ndarray:
 
 
 def run_timings(args) -> list[dict]:
-    from regen_bench.bip import BipFilter, fit_primitive, make_basis
+    from regen_bench.bip import fit_primitive, make_basis
 
     rows = []
     for n_demos in args.demos:
@@ -95,20 +101,31 @@ def run_timings(args) -> list[dict]:
                 rng = np.random.default_rng([args.seed, d, b, n_demos])
                 demos, test = synthetic_demos(d, n_demos, rng)
                 prim = fit_primitive(demos, make_basis("gaussian", b, 0.02 if b <= 8 else 0.01))
-                for impl in args.impls:
+                for impl, members in [(i, e) for i in args.impls
+                                      for e in ((0,) if i in ("regen", "dense") else args.members)]:
                     best = None
-                    for _ in range(args.trials):
-                        filt = BipFilter(prim, observed_dofs=np.arange(d // 2), mode="robust",
-                                         impl="factored" if impl == "regen" else "dense")
+                    for trial in range(args.trials):
+                        filt = _make(impl, prim, d, members, trial)
                         ts = time_filter(filt, test, args.warmup, args.steps)
                         if best is None or np.median(ts) < np.median(best):
                             best = ts
-                    rows.append({"impl": impl, "dofs": d, "observed_dofs": d // 2, "basis": b, "demos": n_demos,
-                                 "state_dim": 2 + d * b, "median_s": float(np.median(best)),
+                    rows.append({"impl": impl, "members": members, "dofs": d, "observed_dofs": d // 2, "basis": b,
+                                 "demos": n_demos, "state_dim": 2 + d * b, "median_s": float(np.median(best)),
                                  "p99_s": float(np.percentile(best, 99)), "steps": int(best.size)})
-                    log.info("%-5s D=%3d B=%2d N=%3d S=%5d median %.3e s  p99 %.3e s", impl, d, b, n_demos,
-                             2 + d * b, rows[-1]["median_s"], rows[-1]["p99_s"])
+                    log.info("%-5s E=%3d D=%3d B=%2d N=%3d S=%5d median %.3e s  p99 %.3e s", impl, members, d, b,
+                             n_demos, 2 + d * b, rows[-1]["median_s"], rows[-1]["p99_s"])
     return rows
+
+
+def _make(impl: str, prim, d: int, members: int, trial: int):
+    """A fresh robust-mode filter of ``impl``; enkf/pf members drawn from the prior."""
+    from regen_bench.bip import BipFilter, EnsembleFilter, ParticleFilter
+
+    if impl in ("regen", "dense"):
+        return BipFilter(prim, observed_dofs=np.arange(d // 2), mode="robust",
+                         impl="factored" if impl == "regen" else "dense")
+    cls = EnsembleFilter if impl == "enkf" else ParticleFilter
+    return cls(prim, observed_dofs=np.arange(d // 2), mode="robust", n_members=members, init="prior", seed=trial)
 
 
 def load_reference_timings(ref_dir: Path | None) -> dict:
@@ -122,7 +139,13 @@ def load_reference_timings(ref_dir: Path | None) -> dict:
 
 
 def log_ratios(rows: list[dict], ref: dict) -> None:
-    by = {(r["impl"], r["dofs"], r["basis"], r["demos"]): r["median_s"] for r in rows}
+    by = {(r["impl"], r["dofs"], r["basis"], r["demos"]): r["median_s"] for r in rows if r["members"] == 0}
+    for r in rows:
+        if r["impl"] in ("enkf", "pf") and ("regen", r["dofs"], r["basis"], r["demos"]) in by:
+            ekf = by[("regen", r["dofs"], r["basis"], r["demos"])]
+            log.info("D=%3d B=%2d N=%3d %-4s E=%3d %.3e s = %.2fx the factored EKF step, %.2e s per member",
+                     r["dofs"], r["basis"], r["demos"], r["impl"], r["members"], r["median_s"],
+                     r["median_s"] / ekf, r["median_s"] / r["members"])
     for (impl, d, b, n), med in sorted(by.items()):
         if impl != "regen":
             continue
@@ -151,10 +174,12 @@ def write_outputs(rows: list[dict], ref: dict, out: Path, plot: bool) -> None:
         log.warning("matplotlib not available: no plot")
         return
     fig, ax = plt.subplots(figsize=(7, 5))
-    keys = sorted({(r["impl"], r["basis"], r["demos"]) for r in rows})
-    for impl, b, n in keys:
-        sel = sorted((r["dofs"], r["median_s"]) for r in rows if (r["impl"], r["basis"], r["demos"]) == (impl, b, n))
-        ax.plot(*zip(*sel), marker="o" if impl == "regen" else "s", label=f"{impl} B={b} N={n}")
+    keys = sorted({(r["impl"], r["members"], r["basis"], r["demos"]) for r in rows})
+    for impl, e, b, n in keys:
+        sel = sorted((r["dofs"], r["median_s"]) for r in rows
+                     if (r["impl"], r["members"], r["basis"], r["demos"]) == (impl, e, b, n))
+        ax.plot(*zip(*sel), marker={"regen": "o", "dense": "s"}.get(impl, "^"),
+                label=f"{impl}{f' E={e}' if e else ''} B={b} N={n}")
     for b in sorted({k[1] for k in ref}):
         sel = sorted((d, m) for (d, bb), m in ref.items() if bb == b)
         ax.plot(*zip(*sel), ls="--", marker="x", label=f"intprim (1 thread) B={b}")
@@ -184,6 +209,13 @@ def main(argv=None) -> int:
     if args.reference is not None:
         from regen_bench.bip.golden import compare_all
 
+        from regen_bench.bench.bip_ensemble import reference_case_timings
+
+        result["reference_cases"] = reference_case_timings(args.reference, args.steps, args.trials)
+        if args.distances:
+            from regen_bench.bench.bip_ensemble import mode_distances
+
+            result["distances"] = mode_distances(args.reference, args.distances)
         recs = compare_all(args.reference)
         bad = [r for r in recs if not r["ok"]]
         for r in bad:

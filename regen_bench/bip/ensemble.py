@@ -100,7 +100,7 @@ def member_predictions(basis: BasisModel, phases: np.ndarray, weights: np.ndarra
     """
     phi = basis.values(phases)                                    # (E, B)
     w3 = weights.reshape(weights.shape[0], n_dofs, basis.n_basis)[:, rows, :]
-    return np.einsum("edb,eb->ed", w3, phi)
+    return np.matmul(w3, phi[:, :, None])[:, :, 0]
 
 
 def _chol(a: np.ndarray) -> np.ndarray:
@@ -126,34 +126,34 @@ def enkf_update(x2: np.ndarray, w: np.ndarray, hx: np.ndarray, innovation: np.nd
     (rows whose gain is to be zeroed carry 0 here); ``noise`` ``(r,)`` the diagonal of R.
 
     With ``A`` the member deviations and ``S = (hx - mean) / sqrt(E - 1)``, the gain is
-    ``K = A^T S C^-1 / sqrt(E - 1)``, ``C = S^T S + R`` (``r x r``). The increment of every
-    member block is ``G^T A / sqrt(E - 1)`` with the ``E x E`` transform
-    ``G^T = innovation C^-1 S^T``; ``C^-1 S^T`` comes from an ``r x r`` Cholesky factor when
-    ``r <= E`` and from the push-through identity ``R^-1 S^T (I + S R^-1 S^T)^-1`` (an
-    ``E x E`` factor) otherwise. When ``2 r < E`` the increment is applied in gain form
-    ``(innovation C^-1)(S^T A)`` instead, ``O(E r P)`` rather than ``O(E^2 P)``.
+    ``K = A^T S C^-1 / sqrt(E - 1)``, ``C = S^T S + R`` (``r x r``), and every member block
+    moves by ``G^T A / sqrt(E - 1)`` with the ``E x E`` transform ``G^T = innovation C^-1 S^T``.
+    ``S`` is centred (``S^T 1 = 0``), so ``G^T A = G^T X`` and ``S^T A = S^T X``: the members
+    are moved without forming their deviations. ``C^-1 S^T`` comes from an ``r x r`` Cholesky
+    factor when ``r <= E`` and from the push-through identity ``R^-1 S^T (I + S R^-1 S^T)^-1``
+    (an ``E x E`` factor) otherwise. When ``2 r < E`` the increment is applied in gain form
+    ``(innovation C^-1)(S^T X)``, ``O(E r P)`` rather than ``O(E^2 P)``.
     """
     e = hx.shape[0]
     scale = 1.0 / math.sqrt(e - 1)
-    s = (hx - hx.mean(axis=0)) * scale                            # (E, r)
-    a2 = x2 - x2.mean(axis=0)
-    aw = w - w.mean(axis=0)
+    s = (hx - hx.mean(axis=0)) * scale                            # (E, r), columns sum to 0
     r = s.shape[1]
     if 2 * r < e:                                                 # gain form
         cmat = s.T @ s
         cmat.reshape(-1)[:: r + 1] += noise
         y = _solve(_chol(cmat), innovation.T).T * scale            # innovation C^-1, (E, r)
-        return x2 + y @ (s.T @ a2), w + y @ (s.T @ aw)
+        return x2 + y @ (s.T @ x2), w + y @ (s.T @ w)
     if r <= e:
         cmat = s.T @ s
         cmat.reshape(-1)[:: r + 1] += noise
-        gt = (innovation @ _solve(_chol(cmat), s.T)) * scale      # (E, E)
+        t = (innovation @ _solve(_chol(cmat), s.T)) * scale       # G^T, (E, E)
     else:
         sr = s / noise                                            # S R^-1, (E, r)
         inner = sr @ s.T
         inner.reshape(-1)[:: e + 1] += 1.0
-        gt = _solve(_chol(inner), sr @ innovation.T).T * scale    # innovation R^-1 S^T (I + ...)^-1
-    return x2 + gt @ a2, w + gt @ aw
+        t = _solve(_chol(inner), sr @ innovation.T).T * scale     # innovation R^-1 S^T (I + ...)^-1
+    t.reshape(-1)[:: e + 1] += 1.0                                # I + G^T: one product per block
+    return t @ x2, t @ w
 
 
 def wrap_members(x2: np.ndarray, estimate_phase: float) -> np.ndarray:
@@ -228,9 +228,7 @@ def weighted_mean(x2: np.ndarray, w: np.ndarray, weights: np.ndarray | None) -> 
     (``weights`` None) or the ``weights``-weighted one."""
     out = np.empty(2 + w.shape[1])
     if weights is None:
-        out[:2] = x2.mean(axis=0)
-        out[2:] = w.mean(axis=0)
-    else:
-        out[:2] = weights @ x2
-        out[2:] = weights @ w
+        weights = np.full(w.shape[0], 1.0 / w.shape[0])
+    out[:2] = weights @ x2
+    out[2:] = weights @ w
     return out

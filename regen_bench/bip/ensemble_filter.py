@@ -218,10 +218,10 @@ class _SampledFilter(MeanGeneration):
             est = float(np.mean(x2[:, 0])) if wts is None else float(wts @ x2[:, 0])
             x2 = ensemble.wrap_members(x2, est)
         np.clip(x2[:, 0], 0.0, 1.0, out=x2[:, 0])
-        if not np.all(np.isfinite(x2)):
-            raise FloatingPointError(f"{self.kind} BIP filter diverged: non-finite phase")
         self._x2 = x2
         self._mean = ensemble.weighted_mean(x2, self._w, wts)
+        if not (math.isfinite(self._mean[0]) and math.isfinite(self._mean[1])):
+            raise FloatingPointError(f"{self.kind} BIP filter diverged: non-finite phase")
         self.n_steps += 1
         return StepResult(float(self._mean[0]), self._mean[2:].copy(), None)
 
