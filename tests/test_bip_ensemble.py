@@ -178,7 +178,6 @@ def test_robust_pf_roughens_in_the_span_and_weights_the_estimate():
         f.step(y[:2])
     assert f.n_resampled > 0
     x2, w = f.members
-    assert np.unique(w.round(12), axis=0).shape[0] > 12   # roughened: not just copies of demos
     v, _ = ekf.weight_subspace(np.asarray(prim.weights))
     dev = w - prim.mean
     np.testing.assert_allclose(dev - (dev @ v) @ v.T, 0.0, atol=1e-9)
@@ -199,3 +198,14 @@ def test_step_all_spread_and_cyclic_wrap():
     assert spread.shape == (5, 2) and np.all(spread >= 0)
     with pytest.raises(ValueError, match="robust"):
         EnsembleFilter(prim, mode="reference").step_all(demos[0][0])
+
+
+def test_roughening_adds_the_weighted_particle_covariance():
+    rng = np.random.default_rng(4)
+    x2, w = rng.normal(size=(6, 2)), rng.normal(size=(6, 3))
+    wts = rng.dirichlet(np.ones(6))
+    idx = np.zeros(20000, dtype=np.int64)
+    n2, nw = ensemble.roughen(x2, w, wts, idx, 0.5, rng)
+    dev = w - wts @ w
+    np.testing.assert_allclose(np.cov(nw - w[0], rowvar=False), 0.25 * (dev.T * wts) @ dev, atol=0.02)
+    np.testing.assert_allclose((nw - w[0]).mean(axis=0), 0.0, atol=0.02)

@@ -16,5 +16,5 @@ ensemble_init: demos    # enkf/pf members: demos (training weights, cycled) | pr
 ensemble_size: null     # enkf members (null: the number of demos; >= 2, >= n demos with demos)
 n_particles: null       # pf particles (null: the number of demos; >= n demos with demos)
 resample_ratio: 0.5     # pf: resample (systematic) when the effective sample size < ratio * particles
-roughening: 0.1         # pf robust mode: jitter N(0, h^2 Sigma_prior) after resampling (0: none)
+roughening: 0.2         # pf robust mode: jitter N(0, h^2 Sigma_particles) after resampling (0: none)
 library: per_class      # per_class (thesis: gated library) | single (one primitive, no classifier; noseg only)

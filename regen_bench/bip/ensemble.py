@@ -10,8 +10,7 @@ that same span by :func:`sample_prior_weights`).
 Cost of one EnKF update with ``r`` measured rows: ``O(E r B)`` for the member predictions,
 ``O(E r min(E, r))`` for the gain and ``O(E min(E, 2r) P)`` for moving the members
 (:func:`enkf_update` picks the cheaper of the transform and the gain form). The particle
-filter's update is ``O(E r B)``; resampling and roughening add ``O(E k P)`` (``k <= N - 1``)
-on the steps where the effective sample size drops below the threshold.
+filter's update is ``O(E r B)``; resampling and roughening add ``O(E^2 P)`` on the steps where the effective sample size drops below the threshold.
 
 Every function takes arrays and returns new arrays (inputs are never modified).
 """
@@ -206,21 +205,20 @@ def systematic_resample(weights: np.ndarray, u: float) -> np.ndarray:
     return np.minimum(idx, e - 1)
 
 
-def roughen(x2: np.ndarray, w: np.ndarray, index: np.ndarray, bandwidth: float, subspace: np.ndarray,
-            core: np.ndarray, phase_std: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Resampled members ``x[index]`` plus roughening noise -> new ``(x2, w)``.
+def roughen(x2: np.ndarray, w: np.ndarray, weights: np.ndarray, index: np.ndarray, bandwidth: float,
+            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Resampled members ``x[index]`` plus roughening noise (the regularised particle filter of
+    Musso, Oudjane & Le Gland, 2001) -> new ``(x2, w)``.
 
-    The weights of each new member get ``N(0, bandwidth^2 Sigma_w)``, ``Sigma_w = V c V^T``
-    the prior covariance of the demonstrations (``subspace`` ``V`` ``(P, k)``, diagonal
-    ``core`` ``c``, as for :func:`sample_prior_weights`), so the jitter stays in their span and
-    does not vanish when the particles have collapsed; phase and velocity get
-    ``N(0, (bandwidth * phase_std)^2)`` with ``phase_std`` ``(2,)`` the prior stds.
-    ``O(E k P)``.
+    Each new member gets ``N(0, bandwidth^2 Sigma_w)``, ``Sigma_w`` the weighted covariance of
+    the members *before* resampling, drawn as ``bandwidth * Z A~`` with
+    ``A~ = sqrt(weights) (x - mean_w)`` ``(E, n)`` and ``Z ~ N(0, I)`` ``(E, E)``. The jitter stays
+    in the span of the members (so of the demonstrations) and shrinks with the posterior, so
+    unobserved weights do not random-walk over repeated resamplings. ``O(E^2 P)``.
     """
-    e = index.shape[0]
-    jw = sample_prior_weights(np.zeros(w.shape[1]), subspace, core, e, rng)
-    j2 = rng.standard_normal((e, 2)) * np.asarray(phase_std)
-    return x2[index] + float(bandwidth) * j2, w[index] + float(bandwidth) * jw
+    sw = np.sqrt(weights)[:, None]
+    z = rng.standard_normal((index.shape[0], weights.shape[0])) * float(bandwidth)
+    return x2[index] + z @ (sw * (x2 - weights @ x2)), w[index] + z @ (sw * (w - weights @ w))
 
 
 def weighted_mean(x2: np.ndarray, w: np.ndarray, weights: np.ndarray | None) -> np.ndarray:

@@ -26,8 +26,8 @@ Modes:
   no roughening.
 * ``"robust"`` (default) is the textbook filter: perturbations ``N(0, R)``, observed DOFs
   only; PF weights in log space, the weighted estimate, and roughening after resampling
-  (jitter ``N(0, h^2 Sigma)`` with ``Sigma`` the prior covariance, in the demonstrations' span,
-  ``h = roughening``).
+  (jitter ``N(0, h^2 Sigma)``, ``Sigma`` the weighted covariance of the particles before
+  resampling, ``h = roughening``: the regularised particle filter).
 
 Resampling (PF, both modes): systematic, when the effective sample size drops below
 ``resample_ratio * E`` (the reference: ``< floor(0.5 E)``).
@@ -94,7 +94,7 @@ class _SampledFilter(MeanGeneration):
         self._noise_obs = np.ascontiguousarray(noise[obs])
         self._noise_full = np.where(self._active, noise, float(controlled_noise))
         self._noise_all = noise
-        # the span of the demonstrations (as the factored EKF's): prior draws and roughening
+        # the span of the demonstrations (as the factored EKF's): prior draws
         self._subspace, self._core = ekf.weight_subspace(np.asarray(primitive.weights))
         self.reseed()
 
@@ -264,7 +264,7 @@ class ParticleFilter(_SampledFilter):
 
     kind = "pf"
 
-    def __init__(self, primitive: Primitive, *args, resample_ratio: float = 0.5, roughening: float = 0.1,
+    def __init__(self, primitive: Primitive, *args, resample_ratio: float = 0.5, roughening: float = 0.2,
                  **kwargs):
         if not 0.0 < resample_ratio <= 1.0:
             raise ValueError(f"resample_ratio: expected a float in (0, 1], found {resample_ratio!r}")
@@ -288,8 +288,7 @@ class ParticleFilter(_SampledFilter):
         if ensemble.effective_sample_size(wts) < threshold:
             idx = ensemble.systematic_resample(wts, self._rng.random())
             if self.mode == "robust" and self.roughening > 0:
-                std = np.sqrt([self.phase_var, self.primitive.phase_velocity_var])
-                x2, w = ensemble.roughen(x2, w, idx, self.roughening, self._subspace, self._core, std, self._rng)
+                x2, w = ensemble.roughen(x2, w, wts, idx, self.roughening, self._rng)
             else:
                 x2, w = x2[idx], w[idx]
             wts = np.full(e, 1.0 / e)

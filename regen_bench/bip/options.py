@@ -26,7 +26,7 @@ FILTERS = ("ekf", "enkf", "pf")
 LIBRARIES = ("per_class", "single")
 #: the options of this module at their defaults (absent keys mean these)
 FILTER_DEFAULTS = {"filter": "ekf", "ensemble_init": "demos", "ensemble_size": None, "n_particles": None,
-                   "resample_ratio": 0.5, "roughening": 0.1, "library": "per_class"}
+                   "resample_ratio": 0.5, "roughening": 0.2, "library": "per_class"}
 #: which options each filter reads (the others are ignored, and stay out of cache keys)
 _READS = {"ekf": (), "enkf": ("ensemble_init", "ensemble_size"),
           "pf": ("ensemble_init", "n_particles", "resample_ratio", "roughening")}
@@ -85,7 +85,7 @@ def filter_settings(bip: dict) -> dict:
 def make_filter(kind: str, primitive, observed_dofs, *, mode: str = "robust", process_var: float = 1e-8,
                 noise_scale: float = 1.0, controlled_noise: float = 1e4, seed=0, ensemble_init: str = "demos",
                 ensemble_size: int | None = None, n_particles: int | None = None,
-                resample_ratio: float = 0.5, roughening: float = 0.1):
+                resample_ratio: float = 0.5, roughening: float = 0.2):
     """A fresh filter of ``kind`` (:data:`FILTERS`) on ``primitive``; ``seed`` seeds the sampling
     filters' numpy Generator (an int or a ``SeedSequence``; the EKF draws nothing)."""
     from .ensemble_filter import EnsembleFilter, ParticleFilter

@@ -56,7 +56,7 @@ class BipConfig:
     ensemble_size: int | None = None
     n_particles: int | None = None
     resample_ratio: float = 0.5
-    roughening: float = 0.1
+    roughening: float = 0.2
     library: str = "per_class"
     seed: int = 0
 
