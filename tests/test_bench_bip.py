@@ -17,9 +17,13 @@ def test_bench_json(tmp_path, capsys):
     assert bench_bip.main(ARGS + ["--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     rows = out["timings"]
-    assert {(r["impl"], r["dofs"]) for r in rows} == {(i, d) for i in ("regen", "dense") for d in (4, 8)}
+    assert {(r["impl"], r["dofs"]) for r in rows} == {(i, d) for i in ("regen", "dense", "enkf", "pf")
+                                                      for d in (4, 8)}
+    # same DOFs and bases as the EKF rows, one row per member count
+    assert {(r["impl"], r["members"]) for r in rows} == {("regen", 0), ("dense", 0), ("enkf", 25), ("enkf", 200),
+                                                         ("pf", 25), ("pf", 200)}
     for r in rows:
-        assert {"impl", "dofs", "observed_dofs", "basis", "median_s", "p99_s"} <= set(r)
+        assert {"impl", "members", "dofs", "observed_dofs", "basis", "median_s", "p99_s"} <= set(r)
         assert r["observed_dofs"] == r["dofs"] // 2 and 0 < r["median_s"] <= r["p99_s"] * (1 + 1e-12)
     assert (tmp_path / "bip_timings.csv").is_file()
     assert "reference" not in out
@@ -30,6 +34,11 @@ def test_bench_reference(tmp_path, capsys):
     assert bench_bip.main(ARGS[:2] + ["4"] + ARGS[3:] + ["--impls", "regen", "--out", str(tmp_path),
                                                         "--reference", str(REF)]) == 0
     out = json.loads(capsys.readouterr().out)
+    cases = out["reference_cases"]
+    assert {(r["case"], r["variant"], r["mode"]) for r in cases} == {
+        (c, v, m) for c in ("small", "latent", "cyclic") for v in ("enkf_demos", "enkf_prior200", "pf_demos",
+                                                                   "pf_prior200") for m in ("robust", "reference")}
+    assert all(r["reference_s"] > 0 and r["speedup"] > 0 for r in cases)
     recs = out["reference"]
     assert {r["case"] for r in recs} == {"small", "cyclic", "latent", "full"}
     assert {r["mode"] for r in recs} >= {"train", "reference", "robust"}

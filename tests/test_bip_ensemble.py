@@ -209,3 +209,15 @@ def test_roughening_adds_the_weighted_particle_covariance():
     dev = w - wts @ w
     np.testing.assert_allclose(np.cov(nw - w[0], rowvar=False), 0.25 * (dev.T * wts) @ dev, atol=0.02)
     np.testing.assert_allclose((nw - w[0]).mean(axis=0), 0.0, atol=0.02)
+
+
+def test_roughening_in_the_subspace_equals_the_direct_draw():
+    rng = np.random.default_rng(5)
+    v = np.linalg.qr(rng.normal(size=(30, 4)))[0]
+    w = rng.normal(size=(12, 4)) @ v.T + 1.0
+    x2, wts = rng.normal(size=(12, 2)), rng.dirichlet(np.ones(12))
+    idx = np.arange(12)
+    a = ensemble.roughen(x2, w, wts, idx, 0.3, np.random.default_rng(9))
+    b = ensemble.roughen(x2, w, wts, idx, 0.3, np.random.default_rng(9), subspace=v)
+    for p, q in zip(a, b):
+        np.testing.assert_allclose(p, q, atol=1e-12)

@@ -10,7 +10,7 @@ that same span by :func:`sample_prior_weights`).
 Cost of one EnKF update with ``r`` measured rows: ``O(E r B)`` for the member predictions,
 ``O(E r min(E, r))`` for the gain and ``O(E min(E, 2r) P)`` for moving the members
 (:func:`enkf_update` picks the cheaper of the transform and the gain form). The particle
-filter's update is ``O(E r B)``; resampling and roughening add ``O(E^2 P)`` on the steps where the effective sample size drops below the threshold.
+filter's update is ``O(E r B)``; resampling and roughening add ``O(E k P)`` (``k <= N - 1``) on the steps where the effective sample size drops below the threshold.
 
 Every function takes arrays and returns new arrays (inputs are never modified).
 """
@@ -206,19 +206,27 @@ def systematic_resample(weights: np.ndarray, u: float) -> np.ndarray:
 
 
 def roughen(x2: np.ndarray, w: np.ndarray, weights: np.ndarray, index: np.ndarray, bandwidth: float,
-            rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+            rng: np.random.Generator, subspace: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Resampled members ``x[index]`` plus roughening noise (the regularised particle filter of
     Musso, Oudjane & Le Gland, 2001) -> new ``(x2, w)``.
 
     Each new member gets ``N(0, bandwidth^2 Sigma_w)``, ``Sigma_w`` the weighted covariance of
     the members *before* resampling, drawn as ``bandwidth * Z A~`` with
-    ``A~ = sqrt(weights) (x - mean_w)`` ``(E, n)`` and ``Z ~ N(0, I)`` ``(E, E)``. The jitter stays
-    in the span of the members (so of the demonstrations) and shrinks with the posterior, so
-    unobserved weights do not random-walk over repeated resamplings. ``O(E^2 P)``.
+    ``A~ = sqrt(weights) (x - mean_w)`` and ``Z ~ N(0, I)``, over the members of non-negligible
+    weight (``> 1e-16`` of the largest; the rest add < 1e-8 of the std). The jitter stays in the
+    span of the members and shrinks with the posterior, so unobserved weights do not random-walk
+    over repeated resamplings. With ``subspace`` ``V`` ``(P, k)`` (orthonormal, the members'
+    weight deviations in its span, e.g. :func:`~regen_bench.bip.ekf.weight_subspace`) the
+    weight block is drawn in ``k`` coordinates: ``O(E k P)`` instead of ``O(E E' P)``.
     """
-    sw = np.sqrt(weights)[:, None]
-    z = rng.standard_normal((index.shape[0], weights.shape[0])) * float(bandwidth)
-    return x2[index] + z @ (sw * (x2 - weights @ x2)), w[index] + z @ (sw * (w - weights @ w))
+    keep = np.flatnonzero(weights > 1e-16 * weights.max())
+    sw = np.sqrt(weights[keep])[:, None]
+    z = rng.standard_normal((index.shape[0], keep.size)) * float(bandwidth)
+    a2 = sw * (x2[keep] - weights @ x2)
+    aw = sw * (w[keep] - weights @ w)
+    if subspace is None or subspace.shape[1] >= keep.size:
+        return x2[index] + z @ a2, w[index] + z @ aw
+    return x2[index] + z @ a2, w[index] + (z @ (aw @ subspace)) @ subspace.T
 
 
 def weighted_mean(x2: np.ndarray, w: np.ndarray, weights: np.ndarray | None) -> np.ndarray:

@@ -94,7 +94,7 @@ class _SampledFilter(MeanGeneration):
         self._noise_obs = np.ascontiguousarray(noise[obs])
         self._noise_full = np.where(self._active, noise, float(controlled_noise))
         self._noise_all = noise
-        # the span of the demonstrations (as the factored EKF's): prior draws
+        # the span of the demonstrations (as the factored EKF's): prior draws, roughening
         self._subspace, self._core = ekf.weight_subspace(np.asarray(primitive.weights))
         self.reseed()
 
@@ -283,12 +283,13 @@ class ParticleFilter(_SampledFilter):
         else:
             self._log_weights = ensemble.normalise_log_weights(
                 self._log_weights + ensemble.log_likelihood(hx, y, noise))
-            wts = np.exp(self._log_weights)
+            # weights below e^-700 are set to 0: subnormal floats would slow every product ~100x
+            wts = np.exp(np.maximum(self._log_weights, -745.0)) * (self._log_weights > -700.0)
         threshold = math.floor(self.resample_ratio * e) if self.mode == "reference" else self.resample_ratio * e
         if ensemble.effective_sample_size(wts) < threshold:
             idx = ensemble.systematic_resample(wts, self._rng.random())
             if self.mode == "robust" and self.roughening > 0:
-                x2, w = ensemble.roughen(x2, w, wts, idx, self.roughening, self._rng)
+                x2, w = ensemble.roughen(x2, w, wts, idx, self.roughening, self._rng, self._subspace)
             else:
                 x2, w = x2[idx], w[idx]
             wts = np.full(e, 1.0 / e)
