@@ -9,6 +9,9 @@ Shapes: demonstrations and trajectories are ``(n_steps, n_dofs)``; weights are D
 >>> filt = BipFilter(prim, observed_dofs=np.arange(D // 2))
 >>> phase, w_mean, w_cov = filt.step(y_obs)                  # y_obs: (D // 2,)
 >>> robot_now = filt.predict_current(dofs=np.arange(D // 2, D))
+
+The ensemble BIP (:class:`EnsembleFilter`) and :class:`ParticleFilter` have the same interface;
+:func:`~regen_bench.bip.options.make_filter` builds any of the three by name.
 """
 from .basis import BASIS_KINDS, BasisModel, GaussianBasis, PolynomialBasis, SigmoidalBasis, make_basis
 from . import ensemble

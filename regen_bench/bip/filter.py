@@ -34,7 +34,8 @@ class StepResult(NamedTuple):
     phase : float in [0, 1]
     weight_mean : ``(D * B,)`` posterior weight mean (a copy)
     weight_cov : ``(D * B, D * B)`` posterior weight covariance: an ndarray copy (dense) or a
-        lazy :class:`~regen_bench.bip.ekf.FactoredCovariance` (``np.asarray`` materialises it)
+        lazy :class:`~regen_bench.bip.ekf.FactoredCovariance` (``np.asarray`` materialises it);
+        None from the sampling filters (their ``weight_covariance()`` gives the member spread)
     """
 
     phase: float

@@ -81,7 +81,7 @@ def run_seeds(prim: Primitive, inputs: dict, stats: dict, variant: str, mode: st
         tr = np.empty((n, ctl.size, ns))
         for t in range(n):
             filt.step(obs[t])
-            sm[t] = filt._mean
+            sm[t] = filt.state_mean
             tr[t] = filt.generate(ns, dofs=ctl).T
         out["phase"].append(sm[:, 0].copy())
         out["state_mean"].append(sm)
