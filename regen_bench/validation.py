@@ -23,6 +23,10 @@ Adding an option is one line in its group's list, e.g.::
 
 (``optional=True``: the key may be absent; ``nullable=True``: it may be
 ``null``). A new cross-key check is a small function appended the same way.
+A ``data`` key that is not a keyword of its loader (like ``target_fps``) must
+also be listed in :data:`regen_bench.cell.DATA_META_KEYS`, or the loader-option
+check reports it as unknown. ``tests/test_validation.py`` fails for any key of
+any YAML under ``conf/`` that has no check here.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from regen_bench.bip.options import FILTERS, LIBRARIES
 from regen_bench.data.loaders import LOADERS
 from regen_bench.data.prepare import SEGMENT_SOURCES
 
@@ -146,11 +151,11 @@ def _bip_candidates(group: dict, config: dict) -> Iterable[str]:
             yield f"{where}: scale expected a number > 0 for a {kind} basis, got {scale!r}"
 
 
-def _bip_filter(group: dict, config: dict) -> Iterable[str]:
-    from regen_bench.bip.options import bip_config_problems
+def _bip_library(group: dict, config: dict) -> Iterable[str]:
+    from regen_bench.bip.options import library_problems
 
     seg = config.get("segmentation")
-    return bip_config_problems(group, seg.get("setting") if isinstance(seg, dict) else None)
+    return library_problems(group, seg.get("setting") if isinstance(seg, dict) else None)
 
 
 #: domain bounds the networks can use: (lowest low, highest high, integer?)
@@ -230,13 +235,21 @@ CHECKS: dict[str, list] = {
     "bip": [one_of("mode", ("robust", "reference")), one_of("criterion", ("aic", "bic")),
             number("process_var", low=0), number("noise_scale", low=0, low_open=True),
             number("controlled_noise", low=0, low_open=True), number("noise_floor", low=0, optional=True),
-            flag("anchor", optional=True), _bip_candidates, _bip_filter],
+            flag("anchor", optional=True), _bip_candidates,
+            # filters and library (regen_bench.bip.options)
+            one_of("filter", FILTERS, optional=True), one_of("ensemble_init", ("demos", "prior"), optional=True),
+            number("ensemble_size", low=2, integer=True, optional=True, nullable=True),
+            number("n_particles", low=2, integer=True, optional=True, nullable=True),
+            number("resample_ratio", low=0, high=1, low_open=True, optional=True),
+            number("roughening", low=0, optional=True), one_of("library", LIBRARIES, optional=True), _bip_library],
     "gating": [number("y_threshold", low=0, high=1), number("delta_threshold", low=0, high=1)],
     "tuning": [one_of("sampler", ("random",)), text("storage", optional=True, nullable=True), _tuning_space],
     "data": [text("name"), one_of("loader", sorted(LOADERS)), number("target_fps", low=0, low_open=True),
              optional_list("observed_dofs"), optional_list("controlled_dofs"),
              number("interpolate_gaps", low=0, integer=True, optional=True), flag("allow_pickle", optional=True),
-             number("n_recordings", low=2, integer=True, optional=True), _data_options],
+             number("n_recordings", low=2, integer=True, optional=True),
+             number("seed", low=0, integer=True, optional=True),
+             number("fps", low=0, low_open=True, optional=True), _data_options],
 }
 
 

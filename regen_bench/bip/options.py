@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FILTERS", "LIBRARIES", "FILTER_DEFAULTS", "bip_config_problems", "validate_bip_config",
+__all__ = ["FILTERS", "LIBRARIES", "FILTER_DEFAULTS", "bip_config_problems", "library_problems",
+           "validate_bip_config",
            "filter_settings", "make_filter"]
 
 FILTERS = ("ekf", "enkf", "pf")
@@ -59,10 +60,15 @@ def bip_config_problems(bip: dict, setting: str | None = None) -> list[str]:
         out.append(f"bip.roughening: expected a number >= 0, got {h!r}")
     if b["library"] not in LIBRARIES:
         out.append(f"bip.library: expected one of {', '.join(LIBRARIES)}, got {b['library']!r}")
-    elif b["library"] == "single" and setting is not None and setting != "noseg":
-        out.append(f"bip.library: single (one primitive over whole interactions, no classifier, no gate) "
-                   f"expected segmentation=noseg, got segmentation setting {setting!r}")
-    return out
+    return out + library_problems(b, setting)
+
+
+def library_problems(bip: dict, setting: str | None) -> list[str]:
+    """The cross-option check: ``library: single`` needs whole interactions (``noseg``)."""
+    if bip.get("library") == "single" and setting is not None and setting != "noseg":
+        return [f"bip.library: single (one primitive over whole interactions, no classifier, no gate) "
+                f"expected segmentation=noseg, got segmentation setting {setting!r}"]
+    return []
 
 
 def validate_bip_config(bip: dict, setting: str | None = None) -> dict:
