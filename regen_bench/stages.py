@@ -220,6 +220,7 @@ def load_search(hit):
     return models, meta
 
 
+<<<<<<< HEAD
 def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
     """Key of the library stage (and so of the optimal-classification metrics read from it).
 
@@ -231,7 +232,13 @@ def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
     bip = {k: v for k, v in spec.bip.items() if k not in FILTER_DEFAULTS}
     bip.update(filter_settings(spec.bip))
     cfg = {"representation": representation, "level": spec.level, "bip": bip,
+=======
+def library_key(spec: CellSpec, representation: str, data_key: str, segments_digest: str | None = None) -> str:
+    cfg = {"representation": representation, "level": spec.level, "bip": spec.bip,
+>>>>>>> main
            "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
+    if segments_digest:  # ZCV or label-file segments: the demos depend on them
+        cfg["segments"] = segments_digest
     return stage_key("library", STAGE_VERSIONS["library"], cfg, fingerprint=data_key, seed=spec.seed)
 
 
@@ -242,7 +249,7 @@ def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: s
     from regen_bench.pipeline.artifacts import save_library
     from regen_bench.pipeline.library import SINGLE_CLASS, collect_single
 
-    key = library_key(spec, representation, data_key)
+    key = library_key(spec, representation, data_key, prep.segments_digest())
     bcfg = bip_config(spec)
 
     def compute(directory: Path):

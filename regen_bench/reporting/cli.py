@@ -38,6 +38,20 @@ __all__ = ["main", "build_report"]
 log = logging.getLogger("regen_bench.reporting")
 
 
+
+def _segmentation_note(results, data: str) -> str:
+    """Caption sentence with the segmentation quality the Seg/SegW records carry (empty if none)."""
+    rec = results.records[results.records["data"] == data] if "record" in results.records else []
+    for r in (rec["record"] if len(rec) else []):
+        q = r.get("segmentation") if isinstance(r, dict) else None
+        if q:
+            spr = q.get("segments_per_recording", {})
+            return (f" Segments of the Seg/SegW cells: {q['source']} ({q['method']}); {q['valid']} of "
+                    f"{q['recordings']} recordings valid (initiation, main, return: {q['valid_share']:.0%}), "
+                    f"{spr.get('median', 0):g} segments per recording (max {spr.get('max', 0)}), "
+                    f"{len(q.get('missing_main', []))} without a main segment.")
+    return ""
+
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "-" for c in str(text)).strip("-") or "x"
 
@@ -135,7 +149,8 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
     report.add_figure(report.draw(lambda: F.zcv_figure(results, data), f"fig_3_2_zcv{sfx}"),
                       f"Figure 3.2: zero-velocity segmentation{on}",
                       "One DOF: position with the steps where |velocity| enters/exits the "
-                      "threshold band (top), velocity with the ±threshold band (bottom).", section)
+                      "threshold band (top), velocity with the ±threshold band (bottom)."
+                      + _segmentation_note(results, data), section)
     report.add_figure(report.draw(lambda: F.history_figure(results, data), f"fig_training_curves{sfx}"),
                       f"Training curves{on}",
                       "Train and validation loss per epoch, one panel per configuration and "
