@@ -220,8 +220,7 @@ def load_search(hit):
     return models, meta
 
 
-<<<<<<< HEAD
-def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
+def library_key(spec: CellSpec, representation: str, data_key: str, segments_digest: str | None = None) -> str:
     """Key of the library stage (and so of the optimal-classification metrics read from it).
 
     The bip config enters whole, except the filter/library options (``bip.options``): only the
@@ -232,10 +231,6 @@ def library_key(spec: CellSpec, representation: str, data_key: str) -> str:
     bip = {k: v for k, v in spec.bip.items() if k not in FILTER_DEFAULTS}
     bip.update(filter_settings(spec.bip))
     cfg = {"representation": representation, "level": spec.level, "bip": bip,
-=======
-def library_key(spec: CellSpec, representation: str, data_key: str, segments_digest: str | None = None) -> str:
-    cfg = {"representation": representation, "level": spec.level, "bip": spec.bip,
->>>>>>> main
            "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
     if segments_digest:  # ZCV or label-file segments: the demos depend on them
         cfg["segments"] = segments_digest
