@@ -107,9 +107,13 @@ def _hold_mse(prep):
                                          for i in prep.test_idx])))
 
 
-@pytest.mark.parametrize("kind,cls", [("ekf", BipFilter), ("enkf", EnsembleFilter), ("pf", ParticleFilter)])
-def test_library_builds_the_chosen_filter_and_is_reproducible(prep, kind, cls, tmp_path):
-    pipe, (demos, offsets, names, cyclic, config, lib) = _pipeline(prep, filter=kind)
+@pytest.mark.parametrize("kind,cls,extra", [
+    ("ekf", BipFilter, {}), ("enkf", EnsembleFilter, {"ensemble_init": "prior", "ensemble_size": 100}),
+    ("pf", ParticleFilter, {})])
+def test_library_builds_the_chosen_filter_and_is_reproducible(prep, kind, cls, extra, tmp_path):
+    # measured (synthetic, 60 recordings, NoSeg, optimal classification): hold-still 0.79, EKF 0.50,
+    # EnKF with 100 prior members 0.48, EnKF with the ~12 demos as members 0.89 (under-dispersed)
+    pipe, (demos, offsets, names, cyclic, config, lib) = _pipeline(prep, filter=kind, **extra)
     assert isinstance(lib.make_filter(0), cls)
     a, b = _evaluate(pipe, prep), _evaluate(pipe, prep)
     assert a["optimal"]["bip_mse"] == b["optimal"]["bip_mse"]  # same command, same numbers
