@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from regen_bench.bip.options import FILTERS, LIBRARIES
 from regen_bench.data.frames import FRAMES, UP_AXES
 from regen_bench.data.loaders import LOADERS, loader_options
 from regen_bench.data.prepare import SEGMENT_SOURCES, ZCV_METHODS
@@ -151,6 +152,13 @@ def _bip_candidates(group: dict, config: dict) -> Iterable[str]:
             yield f"{where}: scale expected a number > 0 for a {kind} basis, got {scale!r}"
 
 
+def _bip_library(group: dict, config: dict) -> Iterable[str]:
+    from regen_bench.bip.options import library_problems
+
+    seg = config.get("segmentation")
+    return library_problems(group, seg.get("setting") if isinstance(seg, dict) else None)
+
+
 #: domain bounds the networks can use: (lowest low, highest high, integer?)
 SPACE_LIMITS = {"lr": (0.0, None, False), "dropout": (0.0, 1.0, False), "latent_dim": (1, None, True),
                 "lam": (0.0, None, False)}
@@ -231,7 +239,13 @@ CHECKS: dict[str, list] = {
     "bip": [one_of("mode", ("robust", "reference")), one_of("criterion", ("aic", "bic")),
             number("process_var", low=0), number("noise_scale", low=0, low_open=True),
             number("controlled_noise", low=0, low_open=True), number("noise_floor", low=0, optional=True),
-            flag("anchor", optional=True), _bip_candidates],
+            flag("anchor", optional=True), _bip_candidates,
+            # filters and library (regen_bench.bip.options)
+            one_of("filter", FILTERS, optional=True), one_of("ensemble_init", ("demos", "prior"), optional=True),
+            number("ensemble_size", low=2, integer=True, optional=True, nullable=True),
+            number("n_particles", low=2, integer=True, optional=True, nullable=True),
+            number("resample_ratio", low=0, high=1, low_open=True, optional=True),
+            number("roughening", low=0, optional=True), one_of("library", LIBRARIES, optional=True), _bip_library],
     "gating": [number("y_threshold", low=0, high=1), number("delta_threshold", low=0, high=1)],
     "tuning": [one_of("sampler", ("random",)), text("storage", optional=True, nullable=True),
                flag("batched", optional=True), _tuning_space],

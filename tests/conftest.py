@@ -1,16 +1,24 @@
-"""Session-wide fixtures: one smoke ablation sweep and one report of it, shared by every module.
+"""Test-session settings and session-wide fixtures.
 
-The sweep is the most expensive fixture of the suite; building it once keeps CI short.
-Tests must treat both folders as read-only (copy them to ``tmp_path`` to change anything).
+- One BLAS thread (set before numpy is imported), as the cells use: the sampling BIP filters
+  multiply many small matrices, and OpenBLAS threads spinning on the shared CI cores cost up to
+  ~80x CPU time there (regen_bench/__main__.py sets the same default).
+- One smoke ablation sweep and one report of it, shared by every module. The sweep is the most
+  expensive fixture of the suite; building it once keeps CI short. Tests must treat both folders
+  as read-only (copy them to ``tmp_path`` to change anything).
 """
 
 import os
-import subprocess
-import sys
-import time
-from pathlib import Path
 
-import pytest
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,9 +9,14 @@ Shapes: demonstrations and trajectories are ``(n_steps, n_dofs)``; weights are D
 >>> filt = BipFilter(prim, observed_dofs=np.arange(D // 2))
 >>> phase, w_mean, w_cov = filt.step(y_obs)                  # y_obs: (D // 2,)
 >>> robot_now = filt.predict_current(dofs=np.arange(D // 2, D))
+
+The ensemble BIP (:class:`EnsembleFilter`) and :class:`ParticleFilter` have the same interface;
+:func:`~regen_bench.bip.options.make_filter` builds any of the three by name.
 """
 from .basis import BASIS_KINDS, BasisModel, GaussianBasis, PolynomialBasis, SigmoidalBasis, make_basis
+from . import ensemble
 from .ekf import FactoredCovariance
+from .ensemble_filter import ENSEMBLE_INITS, EnsembleFilter, ParticleFilter
 from .filter import BipFilter, StepResult
 from .noise import estimate_observation_noise
 from .primitive import Primitive, fit_primitive, fit_weights
@@ -29,6 +34,10 @@ __all__ = [
     "fit_weights",
     "estimate_observation_noise",
     "BipFilter",
+    "EnsembleFilter",
+    "ParticleFilter",
+    "ENSEMBLE_INITS",
+    "ensemble",
     "StepResult",
     "FactoredCovariance",
     "BasisScore",
