@@ -47,6 +47,10 @@ def spec_from_config(cfg) -> CellSpec:
                          f"(in conf/model/{model.get('name')}.yaml)")
     if seg["setting"] not in ("seg", "segw", "noseg"):
         raise ValueError(f"segmentation.setting must be seg, segw or noseg; got {seg['setting']!r}")
+    recon, imq = str(model.get("recon", "sum")), str(model.get("imq_scale", "raw"))
+    if recon not in ("sum", "mean") or imq not in ("raw", "dim"):
+        raise ValueError(f"model.recon must be sum or mean and model.imq_scale raw or dim; got "
+                         f"{recon!r}, {imq!r} (in conf/model/{model.get('name')}.yaml)")
     for k in ("epochs", "n_trials", "n_folds", "refit_seeds", "batch_size"):
         if int(prof[k]) < 1:
             raise ValueError(f"profile.{k} must be >= 1, got {prof[k]}")
@@ -66,7 +70,7 @@ def spec_from_config(cfg) -> CellSpec:
         extra={"config": c, "torch_threads": int(c.get("torch_threads", 1)),
                "max_parallel_cells": int(c.get("max_parallel_cells", 2)),
                "progress": bool(c.get("progress", False)),
-               "profile_name": prof["name"]})
+               "profile_name": prof["name"]}, recon=recon, imq_scale=imq)
 
 
 @contextlib.contextmanager

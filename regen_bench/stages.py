@@ -66,6 +66,8 @@ class CellSpec:
     sweep_name: str
     segmentation_name: str
     extra: dict = field(default_factory=dict)
+    recon: str = "sum"          # model.recon: sum | mean (RWAE reconstruction over DOFs)
+    imq_scale: str = "raw"      # model.imq_scale: raw | dim (C = 2 D_z c)
 
     @property
     def cell(self) -> str:
@@ -101,13 +103,22 @@ def sequences_for(prep, idx, both_agents: bool):
 
 
 def _search_config(spec: CellSpec, role: str) -> dict:
-    cfg = {"space": spec.space, "epochs": spec.epochs, "batch_size": spec.batch_size,
+    cfg = {"space": role_space(spec, role), "epochs": spec.epochs, "batch_size": spec.batch_size,
            "n_trials": spec.n_trials, "n_folds": spec.n_folds, "refit_seeds": spec.refit_seeds,
            "patience": spec.patience, "hidden": spec.hidden, "role": role,
            "device": "cpu" if spec.device == "cpu" else "accel"}
     if role != "rwae":
         cfg["setting"] = spec.setting
+    if role in ("rwae", "mtl"):
+        cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
     return cfg
+
+
+def role_space(spec: CellSpec, role: str) -> dict:
+    """The Table A.1 domains a role searches: the classifier ignores latent_dim and lam."""
+    from regen_bench.tuning.space import CLASSIFIER_PARAMS, restrict_space
+
+    return restrict_space(spec.space, CLASSIFIER_PARAMS) if role == "classifier" else dict(spec.space)
 
 
 def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) -> str:
@@ -125,7 +136,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     from regen_bench.tuning import parse_space, run_study
 
     key = search_key(spec, role, data_key, prep.fingerprint)
-    space = parse_space(spec.space)
+    space = parse_space(role_space(spec, role))
     n_classes = len(prep.class_names)
     weights = np.asarray(prep.class_weights, dtype=np.float64)
     both = role in ("rwae", "mtl")
@@ -138,7 +149,8 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
             vx, vy = sequences_for(prep, val_idx, both)
             val = SequenceSet.from_sequences(vx, vy)
         np_ = NetParams(latent_dim=int(params.get("latent_dim", 16)), lam=float(params.get("lam", 1.0)),
-                        lr=float(params["lr"]), dropout=float(params["dropout"]), hidden=spec.hidden)
+                        lr=float(params["lr"]), dropout=float(params["dropout"]), hidden=spec.hidden,
+                        recon=spec.recon, mmd_scale_by_dim=spec.imq_scale == "dim")
         tc = TrainConfig(epochs=spec.epochs, batch_size=spec.batch_size, patience=spec.patience,
                          seed=seed, device=spec.device, progress=bool(spec.extra.get("progress", False)),
                          desc=desc)
@@ -255,4 +267,4 @@ def bip_config(spec: CellSpec):
                      candidates=tuple(tuple(c) for c in b["candidates"]),
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
                      controlled_noise=float(b["controlled_noise"]),
-                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", True)))
+                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", False)))

@@ -57,7 +57,8 @@ def test_defaults_are_the_thesis_values():
     space = cfg.tuning.space
     assert (space.latent_dim.low, space.latent_dim.high) == (5, 20)
     assert (space.lam.low, space.lam.high) == (0.0, 10.0)
-    assert (space.lr.low, space.lr.high, space.lr.log) == (1e-4, 1e-1, True)
+    # Table A.1 gives alpha in [1e-4, 1e-1] without a log scale: uniform by default
+    assert (space.lr.low, space.lr.high, space.lr.get("log", False)) == (1e-4, 1e-1, False)
     assert (space.dropout.low, space.dropout.high) == (0.0, 0.75)
     thesis = _strip_hydra(_compose(["profile=thesis"])).profile
     assert (thesis.epochs, thesis.batch_size, thesis.n_trials, thesis.n_folds, thesis.test_fraction) == \
@@ -88,3 +89,26 @@ def test_bad_values_name_the_setting():
 def test_every_launcher_composes(launcher):
     cfg = _compose(["+sweep=ablation", f"hydra/launcher={launcher}"])
     assert "_target_" in cfg.hydra.launcher
+
+
+def test_thesis_settings_are_defaults_and_variants_one_override_away():
+    from regen_bench.stages import bip_config, role_space
+
+    spec = spec_from_config(_strip_hydra(_compose([])))
+    # BIP: the observed agent only (thesis); anchoring on the robot's pose is bip=anchored
+    assert bip_config(spec).anchor is False
+    assert bip_config(spec_from_config(_strip_hydra(_compose(["bip=anchored"])))).anchor is True
+    # loss: squared error summed over DOFs (eq. 2.1), the thesis's literal IMQ constants
+    assert (spec.recon, spec.imq_scale) == ("sum", "raw")
+    mean = spec_from_config(_strip_hydra(_compose(["model.recon=mean", "model.imq_scale=dim"])))
+    assert (mean.recon, mean.imq_scale) == ("mean", "dim")
+    with pytest.raises(ValueError, match="model.recon"):
+        spec_from_config(_strip_hydra(_compose(["model.recon=median"])))
+    # learning rate: uniform by default, log-uniform as tuning=log_lr
+    assert _strip_hydra(_compose(["tuning=log_lr"])).tuning.space.lr.log is True
+    # the classifier's trials carry only what it reads
+    assert sorted(role_space(spec, "classifier")) == ["dropout", "lr"]
+    assert sorted(role_space(spec, "mtl")) == ["dropout", "lam", "latent_dim", "lr"]
+    # the basis grid covers 5-12-step segments and 22-75-step whole interactions
+    degrees = [int(c[1]) for c in spec.bip["candidates"]]
+    assert min(degrees) <= 3 and max(degrees) >= 12

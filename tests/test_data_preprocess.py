@@ -139,3 +139,29 @@ def test_prepare_real_data_uses_publisher_split_and_zcv():
     assert all(t.shape == (o.shape[0],) for t, o in zip(p.targets, p.observed))
     with pytest.raises(ValueError, match="annotations"):
         prepare_dataset(ds, segment_source="annotations")
+
+
+def test_cv_folds_keep_subject_pairs_apart():
+    """Thesis-like protocol: no pair in a fold's training and validation parts (StratifiedGroupKFold)."""
+    labels = np.repeat(np.arange(4), 30)
+    groups = np.tile(np.arange(12), 10)
+    tr, _ = split_train_test(labels, 0.2, np.random.default_rng(1), groups=groups)
+    folds = stratified_kfold(labels, tr, 3, np.random.default_rng(0), groups=groups)
+    assert sorted(np.concatenate([v for _, v in folds]).tolist()) == sorted(tr.tolist())
+    for fit, val in folds:
+        assert not set(groups[fit]) & set(groups[val])
+        assert set(labels[val]) == set(range(4))
+    again = stratified_kfold(labels, tr, 3, np.random.default_rng(0), groups=groups)
+    assert all(np.array_equal(a[1], b[1]) for a, b in zip(folds, again))
+    with pytest.raises(ValueError, match="subject pairs"):
+        stratified_kfold(labels, tr[groups[tr] < 2], 3, np.random.default_rng(0), groups=groups)
+
+
+def test_prepared_synthetic_folds_are_grouped_by_pair():
+    from regen_bench.data import load_dataset, prepare_dataset
+
+    ds = load_dataset("synthetic", seed=0, n_recordings=48)
+    prep = prepare_dataset(ds, setting="noseg", seed=0, n_folds=2)
+    groups = np.array([r.group for r in ds.recordings])
+    for fit, val in prep.folds:
+        assert not set(groups[fit]) & set(groups[val])

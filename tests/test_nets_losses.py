@@ -112,3 +112,15 @@ def test_combine_losses_is_mean_over_valid_frames():
     assert out["cel"].item() == pytest.approx(0.5)
     assert out["mmd"].item() == pytest.approx((2 * 0.3 + 1 * 0.6) / 3)
     assert out["loss"].item() == pytest.approx(2.0 + 2.0 * 0.4 + 0.5)
+
+
+def test_recon_is_summed_over_dofs_by_default_and_averaged_as_an_option():
+    """Thesis eq. 2.1: c(x, y) = ||x - y||^2 per step (model.recon=sum); model.recon=mean divides by D."""
+    from regen_bench.nets.losses import compute_recon_per_frame
+
+    x = torch.zeros(2, 1, 3)
+    x_hat = torch.tensor([[[1.0, 2.0, 2.0]], [[0.0, 0.0, 3.0]]])
+    assert compute_recon_per_frame(x, x_hat).flatten().tolist() == [9.0, 9.0]
+    assert compute_recon_per_frame(x, x_hat, "mean").flatten().tolist() == [3.0, 3.0]
+    with pytest.raises(ValueError, match="model.recon"):
+        compute_recon_per_frame(x, x_hat, "median")

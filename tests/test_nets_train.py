@@ -67,7 +67,7 @@ def test_evaluate_ignores_padding_content():
     x[~data.mask] = 50.0
     a = evaluate_rwae(net, data)
     b = evaluate_rwae(net, SequenceSet(x, data.mask, data.targets))
-    assert a == b and set(a) == {"loss", "recon_mse", "mmd", "cel", "accuracy"}
+    assert a == b and set(a) == {"loss", "recon", "recon_mse", "mmd", "cel", "accuracy"}
     assert evaluate_rwae(net, data) == a  # deterministic
 
 
@@ -116,7 +116,8 @@ def test_quick_mtl_training_learns_toy_data():
     var = float(test.x[test.mask].var())
     assert ev["accuracy"] > 0.6          # chance: 0.25
     assert ev["recon_mse"] < 0.5 * var
-    assert ev["loss"] == pytest.approx(ev["recon_mse"] + p.lam * ev["mmd"] + ev["cel"], rel=1e-5)
+    assert ev["loss"] == pytest.approx(ev["recon"] + p.lam * ev["mmd"] + ev["cel"], rel=1e-5)
+    assert ev["recon_mse"] == pytest.approx(ev["recon"] / train.n_dofs, rel=1e-6)  # model.recon=sum
     val_losses = [h["loss"] for h in res.history if h["split"] == "val"]
     assert res.best_val_loss == pytest.approx(min(val_losses))
     assert evaluate_rwae(res.model, val)["loss"] == pytest.approx(res.best_val_loss, rel=1e-5)

@@ -20,7 +20,19 @@ def prep():
     return prepare_dataset(load_dataset("synthetic", seed=0, n_recordings=96), setting="seg", seed=0)
 
 
-def _library(prep, observed, controlled, anchor=True):
+def _anchor_of(option: str) -> bool:
+    """``bip.anchor`` of a conf/bip option, as a cell reads it."""
+    from hydra import compose, initialize_config_module
+
+    from regen_bench.app import spec_from_config
+    from regen_bench.stages import bip_config
+
+    with initialize_config_module(version_base="1.3", config_module="regen_bench.conf"):
+        cfg = compose("config", overrides=[f"bip={option}"])
+    return bip_config(spec_from_config(cfg)).anchor
+
+
+def _library(prep, observed, controlled, anchor=False):
     demos, offsets = collect_demos(prep.segments, observed, controlled, prep.train_idx, len(prep.class_names))
     cfg = BipConfig(candidates=CANDIDATES, criterion="bic", anchor=anchor)
     return build_library(demos, offsets, prep.class_names, prep.class_cyclic, observed[0].shape[1], cfg), \
@@ -37,8 +49,8 @@ def _hold_mse(prep):
                                          for i in prep.test_idx])))
 
 
-def test_raw_bip_with_optimal_classification_beats_holding_still(prep):
-    lib, *_ = _library(prep, list(prep.observed), list(prep.controlled))
+def test_anchored_raw_bip_with_optimal_classification_beats_holding_still(prep):
+    lib, *_ = _library(prep, list(prep.observed), list(prep.controlled), anchor=_anchor_of("anchored"))
     pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(),
                          prep.norm_observed, prep.norm_controlled)
     test = list(prep.test_idx)
@@ -72,7 +84,9 @@ def test_streaming_equals_batch_step_by_step(prep):
 
 
 def test_step_output_is_in_metres_and_reset_restores_the_start(prep):
-    lib, demos, offsets, cfg = _library(prep, list(prep.observed), list(prep.controlled))
+    # anchored: the first command starts from the robot's own pose (bip=anchored)
+    lib, demos, offsets, cfg = _library(prep, list(prep.observed), list(prep.controlled),
+                                        anchor=_anchor_of("anchored"))
     pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(y_threshold=0.0),
                          prep.norm_observed, prep.norm_controlled)
     i = int(prep.test_idx[0])
@@ -106,3 +120,31 @@ def test_pipeline_round_trips_through_its_artifacts(prep, tmp_path):
         np.testing.assert_allclose(oa.controlled, ob.controlled, atol=1e-9)
     with pytest.raises(ValueError, match="manifest"):
         load_pipeline(tmp_path)
+
+
+def test_thesis_bip_reads_only_the_robots_start_pose_of_the_controlled_agent(prep):
+    """Default (thesis) BIP: the recorded controlled agent enters only as the robot's start pose."""
+    assert _anchor_of("default") is False
+    torch.manual_seed(2)
+    net = RWAE(prep.observed[0].shape[1], latent_dim=6, hidden=16, n_classes=len(prep.class_names),
+               dropout=0.0).eval()
+    obs = [net.encode(x).astype(np.float64) for x in prep.observed]
+    ctl = [net.encode(x).astype(np.float64) for x in prep.controlled]
+    lib, *_ = _library(prep, obs, ctl)
+    pipe = ReGenPipeline(MtlPerception(net), lib, GateConfig(y_threshold=0.0), prep.norm_observed,
+                         prep.norm_controlled)
+    test = list(prep.test_idx)[:3]
+    rng = np.random.default_rng(0)
+    scrambled = [np.vstack([c[:1], rng.normal(size=c[1:].shape)]) for c in (prep.controlled[i] for i in test)]
+    args = dict(observed=[prep.observed[i] for i in test], controlled_m=[prep.raw_controlled[i] for i in test],
+                observed_m=[prep.raw_observed[i] for i in test], targets=[prep.targets[i] for i in test],
+                fps=prep.fps, stream=False)
+    _, gen_a = evaluate_pipeline(pipe, controlled=[prep.controlled[i] for i in test], **args)
+    _, gen_b = evaluate_pipeline(pipe, controlled=scrambled, **args)
+    for mode in ("optimal", "nn"):
+        for a, b in zip(gen_a[mode], gen_b[mode]):
+            np.testing.assert_array_equal(a, b)
+    # a different start pose does change what the robot does
+    other = run_interaction(pipe, prep.observed[test[0]], prep.controlled[test[0]][0] + 1.0)
+    first = run_interaction(pipe, prep.observed[test[0]], prep.controlled[test[0]][0])
+    assert not np.allclose(other.commands, first.commands)

@@ -88,3 +88,15 @@ def test_interrupted_trial_is_rerun_once(tmp_path):
     assert calls == [1, 2]
     assert sorted(completed_trials(study)) == [0, 1, 2]
     assert completed_trials(study)[1].params == sample_params(SPACE, 0, 1)
+
+
+def test_a_sub_space_draws_the_same_values_for_its_parameters():
+    """The classifier searches lr and dropout only, with the values the RWAE's trial of the same index gets."""
+    from regen_bench.tuning.space import CLASSIFIER_PARAMS, parse_space, restrict_space, sample_params
+
+    full = {"latent_dim": {"low": 5, "high": 20, "type": "int"}, "lam": {"low": 0.0, "high": 10.0},
+            "lr": {"low": 1e-4, "high": 1e-1}, "dropout": {"low": 0.0, "high": 0.75}}
+    for i in range(4):
+        a = sample_params(parse_space(full), 3, i)
+        b = sample_params(parse_space(restrict_space(full, CLASSIFIER_PARAMS)), 3, i)
+        assert set(b) == {"lr", "dropout"} and all(a[k] == b[k] for k in b)

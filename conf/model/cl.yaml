@@ -3,3 +3,5 @@ name: cl
 kind: cl
 hidden: 64
 latent: false
+recon: sum              # unused (no RWAE); kept so model.recon / model.imq_scale override every model
+imq_scale: raw

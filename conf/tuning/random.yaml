@@ -4,5 +4,5 @@ storage: null           # null: a journal file under ${paths.sweeps}; or an RDB 
 space:
   latent_dim: {low: 5, high: 20, type: int}
   lam: {low: 0.0, high: 10.0, type: float}
-  lr: {low: 1.0e-4, high: 1.0e-1, type: float, log: true}
+  lr: {low: 1.0e-4, high: 1.0e-1, type: float}   # uniform, as Table A.1 gives it (tuning=log_lr: log-uniform)
   dropout: {low: 0.0, high: 0.75, type: float}

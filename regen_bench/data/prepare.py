@@ -178,11 +178,12 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
     groups = [r.group for r in recs]
     ss = np.random.SeedSequence(int(seed))
     rng_split, rng_folds = (np.random.default_rng(s) for s in ss.spawn(2))
+    group_ids = np.array(groups) if all(g is not None for g in groups) else None
     train_idx, test_idx = split_train_test(
-        labels, test_fraction, rng_split,
-        groups=np.array(groups) if all(g is not None for g in groups) else None,
+        labels, test_fraction, rng_split, groups=group_ids,
         split=splits if all(s is not None for s in splits) else None)
-    folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds) if n_folds else ()
+    # CV folds grouped by subject pair like the test split (where the data name the pairs)
+    folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds, groups=group_ids) if n_folds else ()
 
     norm_o = Normalizer.fit([recs[i].observed for i in train_idx])
     norm_c = Normalizer.fit([recs[i].controlled for i in train_idx])

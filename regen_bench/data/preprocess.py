@@ -285,13 +285,17 @@ def split_train_test(labels, test_fraction: float = 0.2, rng: np.random.Generato
     return train_idx.astype(np.int64), test_idx.astype(np.int64)
 
 
-def stratified_kfold(labels, indices, n_folds: int, rng: np.random.Generator | None = None
-                     ) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+def stratified_kfold(labels, indices, n_folds: int, rng: np.random.Generator | None = None,
+                     groups=None) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
     """Stratified k-fold splits of ``indices`` (recording indices, e.g. ``train_idx``).
 
-    labels: ``(R,)`` labels of all recordings. Each class's recordings are
-    shuffled and dealt round-robin into the folds. Returns ``n_folds`` pairs
-    ``(fit_idx, val_idx)`` of sorted int64 arrays drawn from ``indices``.
+    labels: ``(R,)`` labels of all recordings. groups: optional ``(R,)``
+    subject-pair ids of all recordings: then whole groups go to one fold
+    (``sklearn.model_selection.StratifiedGroupKFold``), like the test split, so
+    the same people never sit in a fold's training and validation parts.
+    Without groups, each class's recordings are shuffled and dealt round-robin
+    into the folds. Returns ``n_folds`` pairs ``(fit_idx, val_idx)`` of sorted
+    int64 arrays drawn from ``indices``.
     """
     labels = np.asarray(labels)
     indices = np.asarray(indices, dtype=np.int64)
@@ -300,6 +304,8 @@ def stratified_kfold(labels, indices, n_folds: int, rng: np.random.Generator | N
     if indices.size < n_folds:
         raise ValueError(f"n_folds: {n_folds} folds need at least as many recordings, got {indices.size}")
     rng = rng if rng is not None else np.random.default_rng(0)
+    if groups is not None:
+        return _group_kfold(labels, indices, int(n_folds), rng, np.asarray(groups))
     fold_of = np.empty(indices.size, dtype=np.int64)
     offset = 0
     for c in np.unique(labels[indices]):
@@ -307,3 +313,18 @@ def stratified_kfold(labels, indices, n_folds: int, rng: np.random.Generator | N
         fold_of[pos] = (np.arange(pos.size) + offset) % n_folds
         offset += pos.size  # continue dealing where the last class stopped: balanced fold sizes
     return tuple((np.sort(indices[fold_of != k]), np.sort(indices[fold_of == k])) for k in range(int(n_folds)))
+
+
+def _group_kfold(labels, indices, n_folds: int, rng: np.random.Generator, groups: np.ndarray):
+    """Stratified folds of whole groups (see :func:`stratified_kfold`)."""
+    from sklearn.model_selection import StratifiedGroupKFold
+
+    if groups.shape[0] != labels.shape[0]:
+        raise ValueError(f"groups: expected one id per recording ({labels.shape[0]}), got {groups.shape[0]}")
+    n_groups = np.unique(groups[indices]).size
+    if n_groups < n_folds:
+        raise ValueError(f"n_folds: {n_folds} grouped folds need at least as many subject pairs in the "
+                         f"training split, got {n_groups}")
+    cv = StratifiedGroupKFold(n_splits=n_folds, shuffle=True, random_state=int(rng.integers(2**31 - 1)))
+    return tuple((np.sort(indices[fit]), np.sort(indices[val]))
+                 for fit, val in cv.split(indices, labels[indices], groups[indices]))

@@ -118,7 +118,11 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
 
     observed/controlled: per test recording, normalised ``(T_i, D)``;
     controlled_m/observed_m: the same in metres; targets: ``(T_i,)`` classes.
-    The robot starts holding its first recorded pose. Returns
+    The robot starts holding its own start pose, which in a human-human
+    recording is the controlled person's first frame ``controlled[i][0]``: the
+    only controlled-agent datum the pipeline reads (the rest serves as the
+    target of the MSE). ``bip_mse_inferred`` is the MSE over the steps where a
+    primitive was inferred (NaN when none was). Returns
     ``({mode: metrics}, {mode: [commands per recording (T_i, D_c) metres]})`` for ``modes``.
     """
     K = len(pipeline.library.class_names)
@@ -130,7 +134,7 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
             step_secs.append(secs)
     step_p = percentiles(np.concatenate(step_secs) if step_secs else np.zeros(0))
     for mode in modes:
-        sq, sq_m, covered, n_steps, bip = [], [], 0, 0, []
+        sq, sq_m, sq_inf, covered, n_steps, bip = [], [], [], 0, 0, []
         gen = []
         for x, c, c_m, y in zip(observed, controlled, controlled_m, targets):
             probs = np.eye(K)[np.asarray(y, dtype=np.int64)] if mode == "optimal" else None
@@ -140,6 +144,7 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
             gen.append(cmd_m)
             sq_m.append(((cmd_m - c_m) ** 2).ravel())
             inferred = run.primitives >= 0
+            sq_inf.append(((run.commands[inferred] - c[inferred]) ** 2).ravel())
             covered += int(inferred.sum())
             n_steps += len(y)
             bip.append(run.bip_seconds[inferred])
@@ -147,6 +152,7 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
         m = {
             "bip_mse": float(np.mean(np.concatenate(sq))),
             "bip_rmse_cm": float(np.sqrt(np.mean(np.concatenate(sq_m))) * 100.0),
+            "bip_mse_inferred": _mean_or_nan(np.concatenate(sq_inf)),
             "coverage": covered / max(n_steps, 1),
             "bip_time_mean_s": bip_p["mean"], "bip_time_p50_s": bip_p["p50"], "bip_time_p99_s": bip_p["p99"],
             "step_time_mean_s": step_p["mean"], "step_time_p50_s": step_p["p50"],
@@ -157,3 +163,8 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
         results[mode] = m
         generated[mode] = gen
     return results, generated
+
+
+def _mean_or_nan(values: np.ndarray) -> float:
+    """Mean of a 1-D array, NaN when it is empty."""
+    return float(np.mean(values)) if values.size else float("nan")

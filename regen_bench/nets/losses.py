@@ -27,14 +27,16 @@ __all__ = [
     "compute_mmd",
     "compute_mmd_per_step",
     "compute_recon_per_frame",
+    "RECON_REDUCTIONS",
     "compute_weighted_cel_per_frame",
     "combine_losses",
 ]
 
-#: Thesis 4.2.1: C in {0.1, 0.2, 0.5, 1, 2, 5, 10}. With ``scale_by_dim`` (default)
-#: the kernels use C = 2 * D_z * c, the WAE convention for a unit prior:
-#: E||x - y||^2 = 2 D_z for two unit Gaussians, so the mixture stays in its
-#: sensitive range whatever D_z is (Table A.1 searches D_z in 5..20).
+#: Thesis 4.2.1: C in {0.1, 0.2, 0.5, 1, 2, 5, 10}. With ``scale_by_dim``
+#: (``model.imq_scale=dim``) the kernels use C = 2 * D_z * c, the WAE reference
+#: code's convention for a unit prior: E||x - y||^2 = 2 D_z for two unit
+#: Gaussians, so the mixture stays in its sensitive range whatever D_z is.
+#: The networks' default (``model.imq_scale=raw``) is the thesis's literal C.
 IMQ_SCALES: tuple[float, ...] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
@@ -220,15 +222,22 @@ def compute_mmd(q: torch.Tensor, p: torch.Tensor, scales: Sequence[float] = IMQ_
                                 unbiased)[0]
 
 
-def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor) -> torch.Tensor:
-    """Squared reconstruction error per frame, averaged over DOFs.
+RECON_REDUCTIONS = ("sum", "mean")
+
+
+def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor, reduction: str = "sum") -> torch.Tensor:
+    """Squared reconstruction error per frame.
 
     x, x_hat: ``(n_steps, n_seq, D)``. Returns ``(n_steps, n_seq)``.
-    (The mean over DOFs - the thesis' reported MSE - rather than the sum
-    keeps the term on the scale of the CEL and of lambda * MMD.)
+    ``reduction="sum"`` (default): the thesis's cost c(x, y) = ||x - y||^2 of
+    eq. 2.1, summed over the D DOFs. ``"mean"`` (``model.recon=mean``): averaged
+    over DOFs, which weighs reconstruction 1/D against lambda * MMD and the CEL.
     """
+    if reduction not in RECON_REDUCTIONS:
+        raise ValueError(f"reduction (model.recon) must be 'sum' or 'mean'; got {reduction!r}")
     diff = x_hat - x
-    return (diff * diff).mean(-1)  # cheaper backward than pow(2)
+    sq = diff * diff  # cheaper backward than pow(2)
+    return sq.sum(-1) if reduction == "sum" else sq.mean(-1)
 
 
 def compute_weighted_cel_per_frame(logits: torch.Tensor, targets: torch.Tensor,

@@ -206,13 +206,15 @@ class RWAE(nn.Module):
     latent_dim: D_z. hidden: width of every MLP. n_classes: K (0 = plain
     RWAE, no head). dropout: one probability for all dropout layers.
     lam: lambda of eq. 2.1. mmd_scale_by_dim: IMQ constants C = 2 D_z c
-    (WAE convention) instead of the raw c in {0.1, ..., 10}.
+    (WAE convention) instead of the raw c in {0.1, ..., 10}. recon: ``"sum"``
+    (thesis eq. 2.1, squared error summed over DOFs) or ``"mean"`` over DOFs.
 
     Batches are ``(n_seq, n_steps, D)``; the model works time-major inside.
     """
 
     def __init__(self, n_dofs: int, latent_dim: int = 16, hidden: int = 64, n_classes: int = 0,
-                 dropout: float = 0.1, lam: float = 1.0, mmd_scale_by_dim: bool = True):
+                 dropout: float = 0.1, lam: float = 1.0, mmd_scale_by_dim: bool = True,
+                 recon: str = "sum"):
         super().__init__()
         if n_dofs < 1 or latent_dim < 1 or hidden < 1 or n_classes < 0:
             raise ValueError(f"RWAE sizes must be positive: n_dofs={n_dofs}, latent_dim="
@@ -221,10 +223,11 @@ class RWAE(nn.Module):
             raise ValueError(f"dropout must be in [0, 1); got {dropout}")
         self.config = dict(n_dofs=int(n_dofs), latent_dim=int(latent_dim), hidden=int(hidden),
                            n_classes=int(n_classes), dropout=float(dropout), lam=float(lam),
-                           mmd_scale_by_dim=bool(mmd_scale_by_dim))
+                           mmd_scale_by_dim=bool(mmd_scale_by_dim), recon=str(recon))
         self.n_dofs, self.latent_dim, self.hidden = n_dofs, latent_dim, hidden
         self.n_classes, self.p_drop, self.lam = n_classes, float(dropout), float(lam)
         self.mmd_scale_by_dim = mmd_scale_by_dim
+        self.recon = str(recon)
         # Enc: Linear(D + D_z -> H) split into its x part (bias here) and z part.
         self.enc_x = nn.Linear(n_dofs, hidden)
         self.enc_z = nn.Linear(latent_dim, hidden, bias=False)
@@ -312,7 +315,7 @@ class RWAE(nn.Module):
         int64 (MTL). Returns (terms dict of scalar tensors, forward outputs).
         """
         out = self.forward_tm(x_tm, sample, prior_eps_generator)
-        recon = compute_recon_per_frame(x_tm, out["x_hat"])
+        recon = compute_recon_per_frame(x_tm, out["x_hat"], self.recon)
         mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
                                    scale_by_dim=self.mmd_scale_by_dim, fused=self.fused_mmd,
                                    compiled=self.compile_kernels and self.fused_mmd)

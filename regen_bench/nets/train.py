@@ -142,6 +142,7 @@ class NetParams:
     dropout: float = 0.1
     hidden: int = 64
     mmd_scale_by_dim: bool = True
+    recon: str = "sum"
 
 
 @dataclass(frozen=True)
@@ -417,7 +418,7 @@ def train_rwae(train: SequenceSet, val: SequenceSet | None, params: NetParams = 
     with _fork_rng(dev):
         torch.manual_seed(cfg.seed)
         model = RWAE(train.n_dofs, params.latent_dim, params.hidden, n_classes, params.dropout,
-                     params.lam, params.mmd_scale_by_dim).to(dev)
+                     params.lam, params.mmd_scale_by_dim, params.recon).to(dev)
         return _fit(model, train, val, params.lr, cfg, dev, weights, n_classes > 0,
                     "mtl_rwae" if n_classes else "rwae")
 
@@ -450,7 +451,8 @@ def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None,
     The set is processed in chunks of ``batch_size`` sequences in order (the
     MMD is estimated per chunk and step, as in training).
     Returns ``loss`` (eq. 3.2 per valid frame, with ``class_weights``),
-    ``recon_mse`` (per DOF and frame), ``mmd`` (encoder means vs seeded prior
+    ``recon`` (the loss term: summed or averaged over DOFs per ``model.recon``),
+    ``recon_mse`` (per DOF and frame, whatever ``model.recon``), ``mmd`` (encoder means vs seeded prior
     samples), ``cel`` (with ``class_weights``; NaN without a head) and
     ``accuracy`` (per frame; NaN without a head).
     """
@@ -463,7 +465,9 @@ def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None,
         _check_targets(data, model.n_classes, "data")
     weights = _check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
     ev = _evaluate(model, _DeviceSet(data, dev, model.n_classes > 0), weights, chunk=batch_size)
-    return {"loss": ev["loss"], "recon_mse": ev["recon"], "mmd": ev["mmd"], "cel": ev["cel"],
+    per_dof = float(model.n_dofs) if model.recon == "sum" else 1.0
+    return {"loss": ev["loss"], "recon": ev["recon"], "recon_mse": ev["recon"] / per_dof,
+            "mmd": ev["mmd"], "cel": ev["cel"],
             "accuracy": ev["accuracy"]}
 
 

@@ -28,9 +28,10 @@ class BipConfig:
 
     anchor: when a primitive starts, condition it once on every DOF, i.e. on the
     observed agent AND the controlled agent's current pose, which a robot knows
-    (its own joint state). Without it (the thesis's setting) the controlled
-    agent's per-subject offsets are unobservable and the BIP predicts the
-    population mean for them.
+    (its own joint state; ``bip=anchored``). Off by default, the thesis's
+    setting: the BIP observes the observed agent only, the controlled agent's
+    per-subject offsets are unobservable and the BIP predicts the population
+    mean for them.
     """
 
     mode: str = "robust"
@@ -40,7 +41,7 @@ class BipConfig:
     noise_scale: float = 1.0
     controlled_noise: float = 1e4
     noise_floor: float = 1e-3
-    anchor: bool = True
+    anchor: bool = False
 
     def __post_init__(self):
         if self.mode not in ("robust", "reference"):

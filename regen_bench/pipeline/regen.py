@@ -161,7 +161,9 @@ class Conditioner:
         self.inferred_last = False
         self.phase: float | None = None
         self.command = np.array(initial_command_normalised, dtype=np.float64)
-        # the controlled agent's representation of its current pose (latent: encoded once)
+        # The robot's own start pose is the only controlled-agent datum the pipeline reads
+        # (latent: encoded once, it is z_{t-1} of the first decode; anchoring also conditions
+        # on it). In a human-human evaluation it is the controlled person's first frame.
         self.rep_prev = self.perception.represent_controlled(self.command)
         self._anchor = np.empty(self.library.n_observed + self.library.n_controlled)
 

@@ -1,0 +1,8 @@
+# Variant (tuning=log_lr): the learning rate drawn log-uniformly from the Table A.1 range.
+# The thesis gives alpha in [1e-4, 1e-1] without a log scale and its chosen values
+# (0.035-0.068) look like uniform draws, so uniform is the default.
+defaults:
+  - random
+  - _self_
+space:
+  lr: {low: 1.0e-4, high: 1.0e-1, type: float, log: true}
