@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix,
-                                            cross_entropy, normalise_rows, per_class_scores,
+                                            cross_entropy, macro_f1, normalise_rows, per_class_scores,
                                             percentiles)
 from regen_bench.pipeline.regen import ReGenPipeline
 
@@ -99,12 +99,11 @@ def evaluate_networks(probs: Sequence[np.ndarray], targets: Sequence[np.ndarray]
     pred = P.argmax(axis=1)
     cm = confusion_matrix(pred, y, len(class_names))
     scores = per_class_scores(cm)
-    present = scores["support"] > 0
     metrics = {
         "cel": cross_entropy(P, y),
         "accuracy": accuracy(pred, y),
         "balanced_accuracy": balanced_accuracy(cm),
-        "f1_macro": float(np.mean(scores["f1"][present])) if present.any() else float("nan"),
+        "f1_macro": macro_f1(cm),
         "mse": float(recon_mse),
     }
     return metrics, normalise_rows(cm), scores

@@ -5,14 +5,25 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["cross_entropy", "accuracy", "confusion_matrix", "normalise_rows", "per_class_scores",
-           "balanced_accuracy", "percentiles"]
+           "balanced_accuracy", "macro_f1", "percentiles"]
 
 
-def cross_entropy(probs: np.ndarray, targets: np.ndarray, eps: float = 1e-12) -> float:
+def cross_entropy(probs: np.ndarray, targets: np.ndarray, eps: float = 1e-12,
+                  mask: np.ndarray | None = None) -> float:
     """Average non-weighted cross-entropy per timestep.
 
-    probs: ``(n, K)`` probabilities; targets: ``(n,)`` int classes.
+    probs: ``(n, K)`` probabilities, or ``(n_seq, n_steps, K)`` padded batches;
+    targets: ``(n,)`` / ``(n_seq, n_steps)`` int classes (any value on padding);
+    mask: same shape as targets, True on real steps (None: all real).
     """
+    probs = np.asarray(probs, dtype=np.float64)
+    targets = np.asarray(targets, dtype=np.int64)
+    probs, targets = probs.reshape(-1, probs.shape[-1]), targets.reshape(-1)
+    if mask is not None:
+        keep = np.asarray(mask, dtype=bool).reshape(-1)
+        probs, targets = probs[keep], targets[keep]
+    if targets.size == 0:
+        return float("nan")
     p = np.clip(probs[np.arange(len(targets)), targets], eps, 1.0)
     return float(-np.mean(np.log(p)))
 
@@ -30,7 +41,8 @@ def confusion_matrix(pred: np.ndarray, targets: np.ndarray, n_classes: int) -> n
 
 
 def normalise_rows(cm: np.ndarray) -> np.ndarray:
-    """Row-normalised confusion matrix (Figure 4.7); empty rows stay zero."""
+    """Row-normalised confusion matrix (Figure 4.7); rows of classes without support stay zero
+    (the report shows them as "n/a")."""
     cm = np.asarray(cm, dtype=np.float64)
     sums = cm.sum(axis=1, keepdims=True)
     return np.divide(cm, sums, out=np.zeros_like(cm), where=sums > 0)
@@ -47,6 +59,14 @@ def per_class_scores(cm: np.ndarray) -> dict[str, np.ndarray]:
     denom = precision + recall
     f1 = np.divide(2 * precision * recall, denom, out=np.zeros_like(tp), where=denom > 0)
     return {"precision": precision, "recall": recall, "f1": f1, "support": support}
+
+
+def macro_f1(cm: np.ndarray) -> float:
+    """Mean F1 over the classes that occur as target OR prediction (sklearn's ``average="macro"``)."""
+    cm = np.asarray(cm)
+    scores = per_class_scores(cm)
+    used = (cm.sum(axis=1) > 0) | (cm.sum(axis=0) > 0)
+    return float(np.mean(scores["f1"][used])) if used.any() else float("nan")
 
 
 def balanced_accuracy(cm: np.ndarray) -> float:
