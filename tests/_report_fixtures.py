@@ -83,7 +83,8 @@ def _skeleton_motion(rng: np.random.Generator, n_steps: int, offset: float, mirr
 
 
 def _write_cell(cell_dir: Path, *, sweep: str, cell: str, data: str, model: str,
-                segmentation: str, seeds: tuple[int, ...], rng: np.random.Generator) -> None:
+                segmentation: str, seeds: tuple[int, ...], rng: np.random.Generator,
+                profile: str = "thesis") -> None:
     classes = _classes(segmentation)
     encoded = model in ("mtl_rwae", "rwae_cl")
     roles = ROLES.get(model, ("classifier",))
@@ -199,18 +200,19 @@ def _write_cell(cell_dir: Path, *, sweep: str, cell: str, data: str, model: str,
                    dof_names_controlled=dof_names, skeleton_edges=EDGES)
 
     write_json(cell_dir / "record.json", _record(sweep, cell, data, model, segmentation, seeds,
-                                                 classes, best))
+                                                 classes, best, profile))
     write_status(cell_dir, status="done", reason="", cell=cell, sweep=sweep,
                  seconds=float(rng.uniform(30, 300)))
 
 
-def _record(sweep, cell, data, model, segmentation, seeds, classes, best) -> dict:
+def _record(sweep, cell, data, model, segmentation, seeds, classes, best, profile="thesis") -> dict:
     return {
         "format_version": FORMAT_VERSION, "sweep": sweep, "cell": cell,
         "axes": {"data": data, "segmentation": segmentation, "model": model},
         "config": {"data": {"name": data, "source_fps": 40.0, "target_fps": 5.0},
                    "segmentation": {"name": segmentation}, "model": {"name": model},
                    "tuning": {"n_trials": 5, "n_folds": 3, "search_space": SEARCH_SPACE},
+                   "profile": {"name": profile},
                    "seed": 0},
         "seeds": list(seeds),
         # one role: flat {param: value}; several roles: {role: {param: value}}
@@ -228,8 +230,9 @@ def write_fake_sweep(root: str | Path, *, sweep: str = "ablation", data: str = "
                      seeds: tuple[int, ...] = (0, 1),
                      models: tuple[str, ...] = ("mtl_rwae", "rwae_cl", "cl"),
                      segmentations: tuple[str, ...] = ("seg", "segw", "noseg"),
-                     failed: bool = True, bench: bool = True, seed: int = 0) -> Path:
-    """Write a fake sweep under ``root/sweep``; return that sweep folder."""
+                     failed: bool = True, bench: bool = True, seed: int = 0,
+                     profile: str = "thesis") -> Path:
+    """Write a fake sweep under ``root/sweep`` (records of ``profile``); return that sweep folder."""
     root = Path(root)
     sweep_dir = root / sweep
     rng = np.random.default_rng(seed)
@@ -237,14 +240,15 @@ def write_fake_sweep(root: str | Path, *, sweep: str = "ablation", data: str = "
         for segmentation in segmentations:
             cell = f"model={model},segmentation={segmentation}"
             _write_cell(sweep_dir / cell, sweep=sweep, cell=cell, data=data, model=model,
-                        segmentation=segmentation, seeds=seeds, rng=rng)
+                        segmentation=segmentation, seeds=seeds, rng=rng, profile=profile)
     if failed:
         cell = "model=transformer_cl,segmentation=seg"
         cell_dir = sweep_dir / cell
         write_json(cell_dir / "record.json", {
             "format_version": FORMAT_VERSION, "sweep": sweep, "cell": cell,
             "axes": {"data": data, "segmentation": "seg", "model": "transformer_cl"},
-            "config": {"data": {"name": data, "target_fps": 5.0}}, "seeds": list(seeds)})
+            "config": {"data": {"name": data, "target_fps": 5.0}, "profile": {"name": profile}},
+            "seeds": list(seeds)})
         write_status(cell_dir, status="failed", reason="RuntimeError: loss became NaN at epoch 12",
                      cell=cell, sweep=sweep, seconds=12.5)
     if bench:

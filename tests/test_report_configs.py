@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from regen_bench.reporting.cli import build_report  # noqa: E402
@@ -134,3 +135,26 @@ def test_examples_without_edges_animate_as_points(tmp_path):
     assert F.pick_dofs(None, 9) == [6, 7, 8]
     assert F.pick_dofs(["Head_x", "RightHand_x", "RightHand_y", "RightHand_z"], 4) == [1, 2, 3]
     shutil.rmtree(tmp_path)
+
+
+def test_the_thesis_comparison_uses_the_thesis_profile_run_or_refuses(tmp_path):
+    grid = dict(models=("cl",), segmentations=("seg",), failed=False, bench=False, seeds=(0,))
+    write_fake_sweep(tmp_path / "r", sweep="synthetic-quick", profile="quick", **grid)
+    build_report([tmp_path / "r"], tmp_path / "out1", figures=False)
+    md = (tmp_path / "out1" / "tables" / "thesis_comparison.md").read_text()
+    assert "no thesis-profile run of buetepage" in md
+    # a thesis-profile sweep of the same grid (same seed: a variant of its own) is the one compared
+    write_fake_sweep(tmp_path / "r", sweep="synthetic-thesis", profile="thesis", seed=1, **grid)
+    build_report([tmp_path / "r"], tmp_path / "out2", figures=False)
+    md = (tmp_path / "out2" / "tables" / "thesis_comparison.md").read_text()
+    assert "Run compared: synthetic-thesis (thesis profile)" in md and "single run" in md
+    comparison = pd.read_csv(tmp_path / "out2" / "tables" / "thesis_comparison.csv", keep_default_na=False)
+    results = load_results(tmp_path / "r")
+    ours = results.metrics[(results.metrics["sweep"] == "synthetic-thesis")
+                           & (results.metrics["metric"] == "accuracy")]["value"].mean()
+    row = comparison[(comparison["metric"] == "accuracy") & (comparison["model"] == "cl")]
+    assert float(row["ours_mean"].iloc[0]) == pytest.approx(ours, abs=1e-5)
+    times = comparison[(comparison["metric"] == "bip_time_mean_s") & (comparison["model"] == "cl")
+                       & (comparison["segmentation"] == "seg")]
+    assert len(times) == 2  # optimal and NN
+    assert times["difference"].eq("").all() and (times["ratio"].astype(float) > 0).all()

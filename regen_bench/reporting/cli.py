@@ -122,7 +122,7 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
                 add_table(T.table_44(summary, configs, data=data, several=several), section)
                 add_table(T.table_a1(results.records, results.trials, configs, data=data,
                                      several=several), section)
-                add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several),
+                add_table(T.thesis_comparison(results, thesis, data=data, several=several),
                           section)
                 confusion_rows.extend(_confusion_rows(results, configs, F))
 

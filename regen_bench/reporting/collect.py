@@ -40,7 +40,9 @@ class ReportError(ValueError):
 #: Thesis row order; other names follow alphabetically.
 MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
 SEGMENTATION_ORDER = ("seg", "segw", "noseg")
-_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL"}
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL",
+                 "majority": "Majority (baseline)", "linear": "Linear (baseline)",
+                 "hold": "Hold start pose (baseline)", "class_mean": "Class mean, oracle timing (baseline)"}
 _SEGMENTATION_LABELS = {"seg": "Seg", "segw": "SegW", "noseg": "No Seg"}
 
 #: Columns naming one configuration (one table row).

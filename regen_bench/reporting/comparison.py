@@ -1,19 +1,33 @@
-"""The comparison with the values published in thesis Tables 4.3 and 4.4."""
+"""The comparison with the values published in thesis Tables 4.3 and 4.4.
+
+Only a thesis-profile run (``profile.name == "thesis"``: 750 epochs, 5 trials x
+3 folds, several refit seeds) is compared; the caption names the run and the
+differences in data and method. Without one the table says so instead of
+comparing a shorter run. Conditioning times are compared as a ratio (our CPU
+and our incremental factored EKF vs the thesis's CPU and full reconditioning);
+the thesis's values are single runs.
+"""
 
 from __future__ import annotations
 
+import logging
 import math
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from regen_bench.reporting.collect import config_key_columns, model_label, segmentation_label
 from regen_bench.reporting.render import tex_escape
 from regen_bench.reporting.tablebase import (DECIMALS, Table, format_value, lookup_summary, round_value,
-                                             status_text, table_suffix)
+                                             status_text, summarise_metrics, table_suffix)
 
-__all__ = ["load_thesis_values", "thesis_comparison"]
+__all__ = ["load_thesis_values", "thesis_comparison", "thesis_run_cells", "THESIS_PROFILE"]
+
+log = logging.getLogger(__name__)
+
+THESIS_PROFILE = "thesis"
 
 
 def load_thesis_values(path: str | Path | None = None) -> pd.DataFrame:
@@ -25,9 +39,108 @@ def load_thesis_values(path: str | Path | None = None) -> pd.DataFrame:
     return pd.read_csv(path, dtype=str, keep_default_na=False)
 
 
-def thesis_comparison(summary: pd.DataFrame, configs: pd.DataFrame, thesis: pd.DataFrame, *,
-                      data: str | None = None, several: bool = False) -> Table:
-    """Our mean ± std beside each published thesis value (thesis order), with the difference."""
+def _profile(record) -> str:
+    cfg = (record or {}).get("config") or {}
+    prof = cfg.get("profile")
+    return str(prof.get("name")) if isinstance(prof, dict) and prof.get("name") is not None else ""
+
+
+def thesis_run_cells(records: pd.DataFrame, data: str) -> tuple[list[str], str]:
+    """Cell ids of the thesis-profile run of ``data`` and that run's sweep name.
+
+    records: :class:`~regen_bench.reporting.collect.Results` ``records``. With
+    several thesis-profile sweeps, the one with the most finished cells (then
+    the last name) wins. Returns ``([], "")`` when there is none.
+    """
+    rec = records[(records["data"].astype(str) == str(data))]
+    rec = rec[[_profile(r) == THESIS_PROFILE for r in rec["record"]]]
+    if rec.empty:
+        return [], ""
+    done = rec.assign(_done=(rec["status"] == "done").astype(int)).groupby("sweep")["_done"].sum()
+    sweep = sorted(done.index, key=lambda s: (int(done[s]), str(s)))[-1]
+    return sorted(rec.loc[rec["sweep"] == sweep, "cell_id"]), str(sweep)
+
+
+def _differences(records: pd.DataFrame, cells: list[str], examples: pd.DataFrame) -> str:
+    """Caption text: data set, DOFs, labels and segment source, anchoring of the compared run."""
+    rec = records[records["cell_id"].isin(cells)]
+    first = next((r for r in rec["record"] if isinstance(r, dict) and r.get("config")), {}) or {}
+    cfg = first.get("config") or {}
+    data = cfg.get("data") or {}
+    seg = cfg.get("segmentation") or {}
+    anchor = (cfg.get("bip") or {}).get("anchor")
+    dofs = "unknown"
+    ex = examples[examples["cell_id"].isin(cells)] if not examples.empty else examples
+    if not ex.empty:
+        row = ex.iloc[0]
+        dofs = f"{np.shape(row['observed'])[-1]} observed + {np.shape(row['recorded'])[-1]} controlled"
+    return (f"Data differences: ours = {data.get('name', 'unknown')} ({data.get('loader', '?')} loader), "
+            f"{dofs} DOFs, segment labels from {seg.get('segment_source', 'auto')} "
+            f"(automatic ZCV boundaries unless annotated), BIP "
+            f"{'anchored on the robot pose' if anchor else 'unanchored (thesis setting)'}"
+            f"{'' if anchor is not None else ' (not recorded)'}; thesis = NuiSI human-human "
+            "recordings, unanchored BIPs.")
+
+
+def _refusal(data: str | None, several: bool, where: str) -> Table:
+    message = (f"no thesis-profile run of {data} among the records (profile.name == 'thesis'); "
+               "the published values are compared with thesis-profile runs only")
+    log.warning("thesis comparison for %s: %s", data, message)
+    cols = ["Comparison"]
+    text = pd.DataFrame([[message]], columns=cols)
+    return Table(name=f"thesis_comparison{table_suffix(data, several)}",
+                 title=f"Comparison with the thesis{where}",
+                 caption="Not made: " + message + ". Run python -m regen_bench +sweep=ablation "
+                         "profile=thesis to produce one.",
+                 data=pd.DataFrame({"status": ["refused"], "reason": [message]}), text=text,
+                 bold=pd.DataFrame(False, index=text.index, columns=cols), latex_columns=cols,
+                 n_label_columns=1)
+
+
+def _versus(metric: str, mean: float, published: float) -> tuple[float, float, str]:
+    """(difference, ratio, display): times as ours / thesis, everything else as ours - thesis."""
+    if not math.isfinite(mean):
+        return math.nan, math.nan, "-"
+    if "time" in metric:
+        ratio = mean / published if published else math.nan
+        return math.nan, ratio, f"x {ratio:.3g}" if math.isfinite(ratio) else "-"
+    diff = mean - published
+    return diff, math.nan, f"{round_value(diff):+.{DECIMALS}f}"
+
+
+def thesis_comparison(results, thesis: pd.DataFrame, *, data: str | None = None,
+                      several: bool = False) -> Table:
+    """Our mean ± std (thesis-profile run only) beside each published value, thesis order.
+
+    results: :class:`~regen_bench.reporting.collect.Results`; thesis: :func:`load_thesis_values`.
+    """
+    where = f" on {data}" if several else ""
+    cells, sweep = thesis_run_cells(results.records, data)
+    if not cells:
+        return _refusal(data, several, where)
+    summary = summarise_metrics(results.metrics[results.metrics["cell_id"].isin(cells)])
+    configs = results.configurations(data)
+    configs = configs[[bool(set(c) & set(cells)) for c in configs["cell_ids"]]]
+    rows_data, rows_text = _compare_rows(summary, configs, thesis)
+    cols = ["Table", "Model", "Segmentation", "Classification", "Metric", "Thesis (single run)", "Ours",
+            "Ours vs thesis", "Source"]
+    text = pd.DataFrame(rows_text, columns=cols)
+    return Table(name=f"thesis_comparison{table_suffix(data, several)}",
+                 title=f"Comparison with the thesis{where}",
+                 caption=f"Run compared: {sweep} (thesis profile). Our values (mean ± std over "
+                         "seeds) beside the values published in thesis Tables 4.3 and 4.4, which are "
+                         "single runs; thesis 'Non-MTL RWAE' is our rwae_cl and CL shares its "
+                         "classifier. 'Ours vs thesis' is ours − thesis, except for times: ours / "
+                         "thesis (x), since the CPUs differ and so does the algorithm (our "
+                         "incremental factored EKF vs the thesis's full reconditioning). "
+                         + _differences(results.records, cells, results.examples),
+                 data=pd.DataFrame(rows_data), text=text,
+                 bold=pd.DataFrame(False, index=text.index, columns=cols),
+                 latex_columns=[tex_escape(c) for c in cols], n_label_columns=5,
+                 align=["left"] * 5 + ["right"] * 3 + ["left"])
+
+
+def _compare_rows(summary: pd.DataFrame, configs: pd.DataFrame, thesis: pd.DataFrame):
     lookup = lookup_summary(summary)
     done = configs[configs["status"] == "done"]
     status = {(str(r["model"]), str(r["segmentation"])): status_text(r) for _, r in configs.iterrows()}
@@ -40,23 +153,13 @@ def thesis_comparison(summary: pd.DataFrame, configs: pd.DataFrame, thesis: pd.D
             key = tuple(str(cfg[k]) for k in config_key_columns) + (
                 str(row["table"]), str(row["classification"]), str(row["metric"]))
             mean, std, n = lookup.get(key, (math.nan, math.nan, 0))
-        published = float(row["value"])
-        diff = mean - published if math.isfinite(mean) else math.nan
+        diff, ratio, shown = _versus(str(row["metric"]), mean, float(row["value"]))
         state = status.get((row["model"], row["segmentation"]), "not run")
-        rows_data.append({"table": row["table"], "model": row["model"],
-                          "segmentation": row["segmentation"],
-                          "classification": row["classification"], "metric": row["metric"],
-                          "thesis": row["value"],
-                          "ours_mean": round_value(mean) if math.isfinite(mean) else math.nan,
-                          "ours_std": round_value(std) if n > 1 and math.isfinite(std) else math.nan,
-                          "n_seeds": n, "difference": round_value(diff) if math.isfinite(diff) else math.nan,
-                          "status": state, "source": row["source"]})
+        rows_data.append(_data_row(row, row["value"], mean, std, n, diff, ratio, state, row["source"]))
         ours = format_value(mean, std, n) if n else (state if state != "done" else "-")
         rows_text.append([row["table"], model_label(row["model"]), segmentation_label(row["segmentation"]),
                           "NN" if row["classification"] == "nn" else row["classification"],
-                          row["metric"], row["value"], ours,
-                          f"{round_value(diff):+.{DECIMALS}f}" if math.isfinite(diff) else "-",
-                          row["source"]])
+                          row["metric"], row["value"], ours, shown, row["source"]])
     # configurations the thesis does not have: our numbers for the same metrics, no thesis value
     published = set(zip(thesis["model"], thesis["segmentation"]))
     metric_keys = list(dict.fromkeys(zip(thesis["table"], thesis["classification"], thesis["metric"])))
@@ -64,31 +167,24 @@ def thesis_comparison(summary: pd.DataFrame, configs: pd.DataFrame, thesis: pd.D
         if (cfg["model"], cfg["segmentation"]) in published:
             continue
         label = [model_label(cfg["model"]), segmentation_label(cfg["segmentation"])]
-        keys = metric_keys if cfg["status"] == "done" else [("", "", "")]
-        for table, classification, metric in keys:
+        for table, classification, metric in (metric_keys if cfg["status"] == "done" else [("", "", "")]):
             key = tuple(str(cfg[k]) for k in config_key_columns) + (table, classification, metric)
             mean, std, n = lookup.get(key, (math.nan, math.nan, 0))
-            state = status_text(cfg)
-            rows_data.append({"table": table, "model": cfg["model"], "segmentation": cfg["segmentation"],
-                              "classification": classification, "metric": metric, "thesis": "",
-                              "ours_mean": round_value(mean) if math.isfinite(mean) else math.nan,
-                              "ours_std": round_value(std) if n > 1 and math.isfinite(std) else math.nan,
-                              "n_seeds": n, "difference": math.nan, "status": state,
-                              "source": "not in the thesis"})
-            ours = format_value(mean, std, n) if cfg["status"] == "done" else state
+            row = {"table": table, "model": cfg["model"], "segmentation": cfg["segmentation"],
+                   "classification": classification, "metric": metric}
+            rows_data.append(_data_row(row, "", mean, std, n, math.nan, math.nan, status_text(cfg),
+                                       "not in the thesis"))
+            ours = format_value(mean, std, n) if cfg["status"] == "done" else status_text(cfg)
             rows_text.append([table, *label, "NN" if classification == "nn" else classification,
                               metric, "-", ours, "-", "not in the thesis"])
-    cols = ["Table", "Model", "Segmentation", "Classification", "Metric", "Thesis", "Ours",
-            "Ours − thesis", "Source"]
-    text = pd.DataFrame(rows_text, columns=cols)
-    where = f" on {data}" if several else ""
-    return Table(name=f"thesis_comparison{table_suffix(data, several)}",
-                 title=f"Comparison with the thesis{where}",
-                 caption="Our values (mean ± std over seeds) beside the values published in thesis "
-                         "Tables 4.3 and 4.4; thesis 'Non-MTL RWAE' is our rwae_cl and CL shares its "
-                         "classifier.",
-                 data=pd.DataFrame(rows_data), text=text,
-                 bold=pd.DataFrame(False, index=text.index, columns=cols),
-                 latex_columns=[tex_escape(c) for c in cols], n_label_columns=5,
-                 align=["left"] * 5 + ["right"] * 3 + ["left"])
+    return rows_data, rows_text
 
+
+def _data_row(row, published, mean, std, n, diff, ratio, state, source) -> dict:
+    fin = math.isfinite
+    return {"table": row["table"], "model": row["model"], "segmentation": row["segmentation"],
+            "classification": row["classification"], "metric": row["metric"], "thesis": published,
+            "ours_mean": round_value(mean) if fin(mean) else math.nan,
+            "ours_std": round_value(std) if n > 1 and fin(std) else math.nan, "n_seeds": n,
+            "difference": round_value(diff) if fin(diff) else math.nan,
+            "ratio": float(f"{ratio:.6g}") if fin(ratio) else math.nan, "status": state, "source": source}

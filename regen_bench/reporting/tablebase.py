@@ -81,11 +81,15 @@ class Table:
 def summarise_metrics(metrics: pd.DataFrame) -> pd.DataFrame:
     """Mean, sample std and count over seeds per configuration, table, classification and metric.
 
-    Rows of one seed are averaged first (a seed counts once).
+    Rows of one seed are averaged first (a seed counts once). Adds the derived
+    ``bip_mse_over_hold`` (Table 4.4 MSE over holding the start pose).
     """
     keys = config_key_columns + ["table", "classification", "metric"]
     if metrics.empty:
         return pd.DataFrame(columns=keys + ["mean", "std", "n"])
+    from regen_bench.reporting.baseline_rows import add_hold_ratio
+
+    metrics = add_hold_ratio(metrics)  # each seed's bip_mse / its cell's hold_mse
     per_seed = metrics.groupby(keys + ["seed"], sort=False, dropna=False)["value"].mean().reset_index()
     grouped = per_seed.groupby(keys, sort=False, dropna=False)["value"]
     out = pd.DataFrame({"mean": grouped.mean(), "std": grouped.std(ddof=1),

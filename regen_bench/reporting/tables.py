@@ -16,7 +16,8 @@ from typing import Iterable
 
 import pandas as pd
 
-from regen_bench.reporting.collect import ReportError, config_key_columns, config_label
+from regen_bench.reporting.baseline_rows import BASELINE_MODELS, baseline_configs
+from regen_bench.reporting.collect import ReportError, config_key_columns, config_label, sort_configurations
 from regen_bench.reporting.comparison import load_thesis_values, thesis_comparison
 from regen_bench.reporting.render import tex_escape, to_html, to_latex, to_markdown, write_table, write_text
 from regen_bench.reporting.table_a1 import table_a1
@@ -36,8 +37,11 @@ TABLE_43_COLUMNS = (("cel", "CEL"), ("accuracy", "Accuracy"), ("mse", "MSE"),
                     ("balanced_accuracy", "Balanced acc."), ("f1_macro", "Macro F1"))
 #: (metric, header) shown in Table 4.4 for each classification.
 TABLE_44_COLUMNS = (("bip_time_mean_s", "Avg. time [s]"), ("bip_mse", "MSE"),
+                    ("bip_mse_over_hold", "MSE / hold"), ("bip_mse_inferred", "MSE inferred"),
                     ("coverage", "Coverage"), ("bip_time_p99_s", "p99 time [s]"),
                     ("bip_rmse_cm", "RMSE [cm]"))
+#: Table 4.4 metrics that records older than the baselines stage lack.
+_OPTIONAL_44 = frozenset({"bip_mse_over_hold", "bip_mse_inferred"})
 TABLE_44_CLASSIFICATIONS = (("optimal", "optimal classification"), ("nn", "NN classification"))
 
 
@@ -51,7 +55,8 @@ def check_metrics(metrics: pd.DataFrame, records: pd.DataFrame,
     """
     if required is None:
         required = [("4.3", "nn", m) for m, _ in TABLE_43_COLUMNS]
-        required += [("4.4", c, m) for c, _ in TABLE_44_CLASSIFICATIONS for m, _ in TABLE_44_COLUMNS]
+        required += [("4.4", c, m) for c, _ in TABLE_44_CLASSIFICATIONS for m, _ in TABLE_44_COLUMNS
+                     if m not in _OPTIONAL_44]
     required = list(required)
     for _, rec in records[records["status"] == "done"].iterrows():
         rows = metrics[metrics["cell_id"] == rec["cell_id"]]
@@ -69,8 +74,10 @@ def check_metrics(metrics: pd.DataFrame, records: pd.DataFrame,
 
 def _metric_table(name: str, title: str, caption: str, configs: pd.DataFrame,
                   summary: pd.DataFrame, columns: list[tuple[str, str, str, str]],
-                  groups: list[tuple[str, int]] | None) -> Table:
-    """columns: ``(table, classification, metric, header)``."""
+                  groups: list[tuple[str, int]] | None, optional: frozenset = frozenset()) -> Table:
+    """columns: ``(table, classification, metric, header)``; ``optional`` metrics may be
+    missing (records older than the baselines stage: shown as "-"). Baseline rows
+    (``BASELINE_MODELS``) are never bold; the best is chosen per variant (one run)."""
     configs = configs.reset_index(drop=True)
     lookup = lookup_summary(summary)
     with_variant = bool((configs["variant"].astype(str) != "").any())
@@ -79,19 +86,20 @@ def _metric_table(name: str, title: str, caption: str, configs: pd.DataFrame,
     data["status"] = [status_text(r) for _, r in configs.iterrows()]
     n_seeds, spans = [], {}
     bold = pd.DataFrame(False, index=text.index, columns=list(text.columns))
-    means = {}
+    is_base = configs["model"].isin(list(BASELINE_MODELS)).to_numpy()
     for table, classification, metric, header in columns:
         prefix = f"{classification}_{metric}" if groups else metric
         col_mean, col_std, col_text = [], [], []
         for i, cfg in configs.iterrows():
             key = tuple(str(cfg[k]) for k in config_key_columns) + (table, classification, metric)
             if cfg["status"] != "done":
-                mean, std, n = math.nan, math.nan, 0
-                cell = ""
+                mean, std, n, cell = math.nan, math.nan, 0, ""
             elif key not in lookup:
-                raise ReportError(f"no metric {metric!r} (table {table}, classification "
-                                  f"{classification}) for {config_label(cfg['model'], cfg['segmentation'], cfg['variant'])}; "
-                                  f"cells: {', '.join(cfg['cell_ids'])}")
+                if not (metric in optional or is_base[i]):
+                    raise ReportError(f"no metric {metric!r} (table {table}, classification "
+                                      f"{classification}) for {config_label(cfg['model'], cfg['segmentation'], cfg['variant'])}; "
+                                      f"cells: {', '.join(cfg['cell_ids'])}")
+                mean, std, n, cell = math.nan, math.nan, 0, "-"
             else:
                 mean, std, n = lookup[key]
                 cell = format_value(mean, std, n)
@@ -102,8 +110,8 @@ def _metric_table(name: str, title: str, caption: str, configs: pd.DataFrame,
         data[f"{prefix}_std"] = col_std
         header_md = f"{header} ({'optimal' if classification == 'optimal' else 'NN'})" if groups else header
         text[header_md] = col_text
-        bold[header_md] = best_mask(col_mean, is_lower_better(metric))
-        means[header_md] = col_mean
+        bold[header_md] = _best_per_variant(col_mean, configs["variant"].astype(str).tolist(), is_base,
+                                            is_lower_better(metric))
         tex.append(tex_escape(header))
     for i, cfg in configs.iterrows():
         counts = {lookup.get(tuple(str(cfg[k]) for k in config_key_columns) + c[:3], (0, 0, 0))[2]
@@ -117,31 +125,58 @@ def _metric_table(name: str, title: str, caption: str, configs: pd.DataFrame,
                  latex_columns=tex, n_label_columns=n_label, groups=groups, spans=spans)
 
 
+def _best_per_variant(values: list[float], variants: list[str], skip, lower: bool | None) -> list[bool]:
+    """Bold mask: the best value among the non-baseline rows of each variant."""
+    out = [False] * len(values)
+    for v in dict.fromkeys(variants):
+        idx = [i for i, w in enumerate(variants) if w == v and not skip[i]]
+        for i, b in zip(idx, best_mask([values[i] for i in idx], lower)):
+            out[i] = b
+    return out
+
+
+def _with_baselines(summary: pd.DataFrame, configs: pd.DataFrame, table: str):
+    extra, rows = baseline_configs(summary, configs, table)
+    if extra.empty:
+        return configs, summary
+    return (sort_configurations(pd.concat([configs, extra], ignore_index=True)),
+            pd.concat([summary, rows], ignore_index=True))
+
 
 def table_43(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None = None,
-             several: bool = False) -> Table:
-    """Thesis Table 4.3: NN metrics per configuration (classification "nn")."""
+             several: bool = False, note: str = "") -> Table:
+    """Thesis Table 4.3: NN metrics per configuration (classification "nn"), baselines below."""
     cols = [("4.3", "nn", m, h) for m, h in TABLE_43_COLUMNS]
     where = f" on {data}" if several else ""
+    configs, summary = _with_baselines(summary, configs, "4.3")
     return _metric_table(
         f"table_4_3{table_suffix(data, several)}", f"Table 4.3: network metrics{where}",
         "Network metrics per configuration (cf. thesis Table 4.3): CEL (non-weighted, per "
-        "timestep), accuracy, reconstruction MSE, balanced accuracy and macro F1 of the NN "
-        "classification on the test split; mean ± sample std over seeds, best per column in bold.",
+        "timestep), accuracy, reconstruction MSE (per DOF), balanced accuracy and macro F1 (over the "
+        "classes that occur as target or prediction) of the NN classification on the test split; "
+        "mean ± sample std over seeds, best per column and run in bold. Baselines (not in the "
+        "thesis): majority = the training split's most frequent class at every step, linear = "
+        "causal logistic regression on the current frame and running statistics of the observed "
+        "agent." + note,
         configs, summary, cols, None)
 
 
 def table_44(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None = None,
-             several: bool = False) -> Table:
-    """Thesis Table 4.4: BIP conditioning time and MSE, optimal vs NN classification."""
+             several: bool = False, note: str = "") -> Table:
+    """Thesis Table 4.4: BIP conditioning time and MSE, optimal vs NN classification, baselines below."""
     cols = [("4.4", c, m, h) for c, _ in TABLE_44_CLASSIFICATIONS for m, h in TABLE_44_COLUMNS]
     groups = [(label, len(TABLE_44_COLUMNS)) for _, label in TABLE_44_CLASSIFICATIONS]
     where = f" on {data}" if several else ""
+    configs, summary = _with_baselines(summary, configs, "4.4")
     return _metric_table(
         f"table_4_4{table_suffix(data, several)}", f"Table 4.4: BIP inference{where}",
         "BIP inference per configuration (cf. thesis Table 4.4) with the target (optimal) and the "
         "NN classification: average and p99 conditioning time in seconds, MSE of the controlled "
-        "agent (normalised units), coverage (share of steps with an inferred primitive) and RMSE "
-        "in cm; mean ± sample std over seeds, best per column in bold.",
-        configs, summary, cols, groups)
-
+        "agent (normalised units) over all steps, that MSE over holding the start pose (< 1: "
+        "better than doing nothing), the MSE over the steps with an inferred primitive, coverage "
+        "(share of steps with an inferred primitive) and RMSE in cm; mean ± sample std over "
+        "seeds, best per column, group and run in bold. Baselines (not in the thesis), same steps "
+        "and units: hold = the robot holds its start pose; class mean = with the true class, the "
+        "training demos' mean trajectory at the elapsed fraction of the true segment, an oracle "
+        "for timing." + note,
+        configs, summary, cols, groups, optional=_OPTIONAL_44)
