@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from regen_bench.stages import (STAGE_VERSIONS, CellSpec, derive_seed, load_search, run_library_stage,
-                                run_search_stage, search_key)
+from regen_bench.stages import (STAGE_VERSIONS, CellSpec, baseline_metric_rows, basis_rows, derive_seed,
+                                load_search, run_baselines_stage, run_library_stage, run_search_stage,
+                                search_key)
 from regen_bench.tracking.records import (FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples,
                                           write_json, write_status)
 
@@ -261,9 +262,13 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         searches[role] = (models, meta, hit)
         stages.append({"stage": role, "key": key, "reused": bool(hit.reused),
                        "seconds": float(hit.meta.get("seconds", 0.0)), "wall_seconds": float(hit.seconds)})
+    baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
+    stages.append({"stage": "baselines", "key": bkey, "reused": bool(bhit.reused),
+                   "seconds": float(bhit.meta.get("seconds", 0.0)), "wall_seconds": float(bhit.seconds)})
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
     test = list(prep.test_idx)
-    metric_rows, per_class_rows, confusion_rows, examples = [], [], [], []
+    metric_rows, per_class_rows, confusion_rows, examples = baseline_metric_rows(spec, baselines), [], [], []
+    basis = []
     for s in range(spec.refit_seeds):
         if kind == "mtl_rwae":
             net = searches["mtl"][0][s]
@@ -287,6 +292,7 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         stages.append({"stage": "library", "key": lkey, "reused": bool(lhit.reused), "seed": s,
                        "seconds": float(lhit.meta.get("seconds", 0.0)), "wall_seconds": float(lhit.seconds)})
         library = load_library(lhit.path)
+        basis.extend(basis_rows(spec, s, library))
         pipe = ReGenPipeline(perception, library, gate, prep.norm_observed, prep.norm_controlled)
         save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=kind, library_dir=lhit.path, nets=nets,
                       observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
@@ -316,6 +322,7 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
             examples = _examples(ds, prep, test, generated["nn"])
     _write_record(spec, out, ds, prep, searches, stages, metric_rows, per_class_rows, confusion_rows,
                   examples, time.perf_counter() - t_start)
+    write_csv(out / "bip_basis.csv", pd.DataFrame(basis, columns=["cell", "seed", "class", "basis", "n_demos"]))
     cs = cache.stats()
     cache.close()
     return {"stages_reused": sum(st["reused"] for st in stages[1:]), "stages": len(stages) - 1,

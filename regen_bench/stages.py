@@ -13,6 +13,9 @@ Stages and what their keys read:
   same segments) and the BIP config.
 - ``optimal``: pipeline metrics under optimal classification, which read only
   the library, gate and test data (so CL Seg and CL SegW share them).
+- ``baselines``: majority / linear classifiers, hold-still and class-mean
+  trajectories; read only the prepared data (one per dataset x setting,
+  shared by the three models).
 """
 
 from __future__ import annotations
@@ -28,11 +31,12 @@ import numpy as np
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
-           "STAGE_VERSIONS"]
+           "run_baselines_stage", "baseline_metric_rows", "basis_rows", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
 
-STAGE_VERSIONS = {"rwae": "1", "mtl": "1", "classifier": "1", "library": "1", "optimal": "1"}
+STAGE_VERSIONS = {"rwae": "1", "mtl": "1", "classifier": "1", "library": "1", "optimal": "1",
+                  "baselines": "1"}
 
 
 @dataclass(frozen=True)
@@ -268,3 +272,44 @@ def bip_config(spec: CellSpec):
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
                      controlled_noise=float(b["controlled_noise"]),
                      noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", False)))
+
+
+def run_baselines_stage(cache: StageCache, spec: CellSpec, prep) -> tuple[dict, Any, str]:
+    """The baselines of one dataset x segmentation setting (``evaluation/baselines.py``), cached.
+
+    Returns (values ``{"majority": {...}, "linear": {...}, "regression": {...}}``, CacheHit, key).
+    """
+    from regen_bench.evaluation.baselines import compute_baselines
+
+    key = stage_key("baselines", STAGE_VERSIONS["baselines"], {"setting": spec.setting},
+                    fingerprint=prep.fingerprint, seed=spec.seed)
+
+    def compute(directory: Path):
+        save_json(directory / "baselines.json", compute_baselines(prep))
+        return {}
+
+    hit = cache.get_or_compute("baselines", key, compute)
+    return load_json(Path(hit.path) / "baselines.json"), hit, key
+
+
+def baseline_metric_rows(spec: CellSpec, values: dict) -> list[dict]:
+    """metrics.csv rows (seed 0: baselines do not depend on the refit seed) of the baselines:
+    Table 4.3 with ``classification`` majority / linear, Table 4.4 hold / class-mean
+    errors beside each classification mode."""
+    base = {"cell": spec.cell, "data": spec.data["name"], "segmentation": spec.segmentation_name,
+            "model": spec.model_name, "seed": 0}
+    rows = [{**base, "table": "4.3", "classification": name, "metric": metric, "value": _float(value)}
+            for name in ("majority", "linear") for metric, value in values[name].items()]
+    rows += [{**base, "table": "4.4", "classification": mode, "metric": metric, "value": _float(value)}
+             for mode in ("optimal", "nn") for metric, value in values["regression"].items()]
+    return rows
+
+
+def basis_rows(spec: CellSpec, seed: int, library) -> list[dict]:
+    """bip_basis.csv rows: the basis BIC chose for each class's primitive (None: no primitive)."""
+    return [{"cell": spec.cell, "seed": seed, "class": name, "basis": basis or "none", "n_demos": int(n)}
+            for name, basis, n in zip(library.class_names, library.basis_choice, library.n_demos)]
+
+
+def _float(value) -> float:
+    return float("nan") if value is None else float(value)

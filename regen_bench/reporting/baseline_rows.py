@@ -19,8 +19,8 @@ __all__ = ["BASELINE_MODELS", "add_hold_ratio", "baseline_configs"]
 
 #: pseudo-model name -> (table, {metric shown: metric recorded}, classification recorded or None)
 BASELINE_MODELS = {
-    "majority": ("4.3", None, "majority"),
     "linear": ("4.3", None, "linear"),
+    "majority": ("4.3", None, "majority"),
     "hold": ("4.4", {"bip_mse": "hold_mse", "bip_rmse_cm": "hold_rmse_cm"}, None),
     "class_mean": ("4.4", {"bip_mse": "mean_mse", "bip_rmse_cm": "mean_rmse_cm"}, None),
 }

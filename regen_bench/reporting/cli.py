@@ -118,10 +118,12 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
                 sfx = f"_{_slug(data)}" if several else ""
                 on = f" ({data})" if several else ""
                 section = f"Tables{on}"
-                add_table(T.table_43(summary, configs, data=data, several=several), section)
-                add_table(T.table_44(summary, configs, data=data, several=several), section)
+                note = T.revision_note(results.records, data)
+                add_table(T.table_43(summary, configs, data=data, several=several, note=note), section)
+                add_table(T.table_44(summary, configs, data=data, several=several, note=note), section)
                 add_table(T.table_a1(results.records, results.trials, configs, data=data,
                                      several=several), section)
+                add_table(T.basis_table(results, configs, data=data, several=several), section)
                 add_table(T.thesis_comparison(results, thesis, data=data, several=several),
                           section)
                 confusion_rows.extend(_confusion_rows(results, configs, F))

@@ -96,6 +96,8 @@ class Results:
     array-valued columns ``observed, recorded, generated, labels`` and per-file
     ``fps, dof_names_observed, dof_names_controlled, skeleton_edges``.
     ``bench``: rows of every ``bench/bip*.csv`` found, with a ``source`` column.
+    ``basis``: the BIP basis chosen per class and seed (``bip_basis.csv``; absent
+    in records older than it).
     """
 
     metrics: pd.DataFrame
@@ -109,6 +111,7 @@ class Results:
     examples: pd.DataFrame
     per_class: pd.DataFrame = field(default_factory=pd.DataFrame)
     bench: pd.DataFrame = field(default_factory=pd.DataFrame)
+    basis: pd.DataFrame = field(default_factory=pd.DataFrame)
 
     @property
     def datasets(self) -> list[str]:
@@ -267,7 +270,7 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
         cells.extend((root, c) for c in found)
 
     multi_root = len({r.resolve() for r in dirs}) > 1
-    infos, metrics, trials, confusion, history, dist, zcv, examples, per_class = ([] for _ in range(9))
+    infos, metrics, trials, confusion, history, dist, zcv, examples, per_class, basis = ([] for _ in range(10))
     for root, cell_dir in cells:
         try:
             status = read_status(cell_dir)
@@ -313,7 +316,8 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
                 ("history.csv", history, ["role", "epoch", "split", "loss"]),
                 ("class_distribution.csv", dist, ["level", "class", "timesteps"]),
                 ("zcv_example.csv", zcv, ["t", "position", "velocity", "threshold"]),
-                ("per_class.csv", per_class, None)):
+                ("per_class.csv", per_class, None),
+                ("bip_basis.csv", basis, ["seed", "class", "basis"])):
             path = cell_dir / name
             if path.exists() and info["status"] == "done":
                 frame = _read_csv(path, required)
@@ -362,6 +366,7 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
             columns=["cell_id", "index", "name", "class", "observed", "recorded", "generated"]),
         per_class=finish(_concat(per_class, ["cell_id"])),
         bench=bench,
+        basis=finish(_concat(basis, ["cell_id", "seed", "class", "basis"])),
     )
 
 

@@ -19,6 +19,7 @@ import pandas as pd
 from regen_bench.reporting.baseline_rows import BASELINE_MODELS, baseline_configs
 from regen_bench.reporting.collect import ReportError, config_key_columns, config_label, sort_configurations
 from regen_bench.reporting.comparison import load_thesis_values, thesis_comparison
+from regen_bench.reporting.provenance import basis_table, revision_note
 from regen_bench.reporting.render import tex_escape, to_html, to_latex, to_markdown, write_table, write_text
 from regen_bench.reporting.table_a1 import table_a1
 from regen_bench.reporting.tablebase import (DECIMALS, Table, best_mask, format_value, is_lower_better,
@@ -28,7 +29,7 @@ from regen_bench.reporting.tablebase import (DECIMALS, Table, best_mask, format_
 __all__ = ["Table", "TABLE_43_COLUMNS", "TABLE_44_COLUMNS", "summarise_metrics", "check_metrics",
            "table_43", "table_44", "table_a1", "thesis_comparison", "load_thesis_values",
            "write_table", "to_markdown", "to_latex", "to_html", "format_value", "is_lower_better",
-           "DECIMALS", "write_text", "tex_escape"]
+           "DECIMALS", "write_text", "tex_escape", "basis_table", "revision_note"]
 
 
 
@@ -139,8 +140,15 @@ def _with_baselines(summary: pd.DataFrame, configs: pd.DataFrame, table: str):
     extra, rows = baseline_configs(summary, configs, table)
     if extra.empty:
         return configs, summary
-    return (sort_configurations(pd.concat([configs, extra], ignore_index=True)),
-            pd.concat([summary, rows], ignore_index=True))
+    # baselines below the configurations of their run, in BASELINE_MODELS order, then segmentation
+    rank = {m: i for i, m in enumerate(BASELINE_MODELS)}
+    extra = sort_configurations(extra)
+    extra = extra.iloc[sorted(range(len(extra)), key=lambda i: (str(extra["variant"].iat[i]),
+                                                                rank[extra["model"].iat[i]]))]
+    parts = []
+    for v in dict.fromkeys(list(configs["variant"].astype(str)) + list(extra["variant"].astype(str))):
+        parts += [configs[configs["variant"].astype(str) == v], extra[extra["variant"].astype(str) == v]]
+    return (pd.concat(parts, ignore_index=True), pd.concat([summary, rows], ignore_index=True))
 
 
 def table_43(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None = None,

@@ -1,0 +1,67 @@
+"""Which run a table shows: the BIP basis chosen per primitive, and mixed git revisions."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from regen_bench.reporting.collect import model_label, segmentation_label
+from regen_bench.reporting.tablebase import Table, table_suffix
+
+__all__ = ["basis_table", "revision_note", "git_revisions"]
+
+
+def git_revisions(records: pd.DataFrame, data: str) -> dict[str, list[str]]:
+    """Per sweep of ``data``, the sorted git revisions its records were produced at."""
+    out: dict[str, set] = {}
+    for _, rec in records[records["data"].astype(str) == str(data)].iterrows():
+        env = (rec["record"] or {}).get("environment") or {}
+        rev = env.get("git_revision")
+        out.setdefault(str(rec["sweep"]), set()).add(str(rev) if rev else "unknown")
+    return {s: sorted(v) for s, v in sorted(out.items())}
+
+
+def revision_note(records: pd.DataFrame, data: str) -> str:
+    """A caption sentence flagging sweeps whose records come from more than one git revision."""
+    mixed = {s: r for s, r in git_revisions(records, data).items() if len(r) > 1}
+    if not mixed:
+        return ""
+    parts = "; ".join(f"{s}: {', '.join(v[:8] for v in revs)}" for s, revs in mixed.items())
+    return (f" WARNING: records of one run come from more than one git revision ({parts}); "
+            "their numbers may not be comparable.")
+
+
+def basis_table(results, configs: pd.DataFrame, *, data: str | None = None, several: bool = False) -> Table:
+    """The basis BIC chose for each class's primitive, per configuration (seeds joined by " / ")."""
+    basis = results.basis
+    classes: list[str] = []
+    rows = []
+    for _, cfg in configs[configs["status"] == "done"].iterrows():
+        b = basis[basis["cell_id"].isin(cfg["cell_ids"])] if not basis.empty else basis
+        if b.empty:
+            continue
+        chosen = {}
+        for cls, g in b.groupby("class", sort=False):
+            if cls not in classes:
+                classes.append(str(cls))
+            chosen[str(cls)] = " / ".join(dict.fromkeys(g.sort_values("seed")["basis"].astype(str)))
+        rows.append(([model_label(cfg["model"]), segmentation_label(cfg["segmentation"])]
+                     + ([str(cfg["variant"])] if cfg["variant"] else []), cfg, chosen))
+    with_variant = any(len(r[0]) == 3 for r in rows)
+    labels = ["Model", "Segmentation"] + (["Variant"] if with_variant else [])
+    text_rows, data_rows = [], []
+    for label, cfg, chosen in rows:
+        label = label + ([""] if with_variant and len(label) == 2 else [])
+        text_rows.append(label + [chosen.get(c, "-") for c in classes])
+        data_rows.append({"model": cfg["model"], "segmentation": cfg["segmentation"], "variant": cfg["variant"],
+                          **{c: chosen.get(c, "") for c in classes}})
+    cols = labels + classes
+    text = pd.DataFrame(text_rows, columns=cols)
+    where = f" on {data}" if several else ""
+    return Table(name=f"bip_basis{table_suffix(data, several)}", title=f"BIP basis per primitive{where}",
+                 caption="The basis chosen by BIC for each class's primitive (thesis 4.2.2) from the grid "
+                         "in conf/bip/default.yaml: kind(number of functions, Gaussian variance); seeds "
+                         "that chose differently are joined by ' / '; 'none': too few training demos. "
+                         "Records older than the basis record have no row.",
+                 data=pd.DataFrame(data_rows, columns=["model", "segmentation", "variant"] + classes),
+                 text=text, bold=pd.DataFrame(False, index=text.index, columns=cols),
+                 latex_columns=cols, n_label_columns=len(labels))
