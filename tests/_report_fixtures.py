@@ -113,12 +113,27 @@ def _write_cell(cell_dir: Path, *, sweep: str, cell: str, data: str, model: str,
                         "realtime_margin": (1 / 5.0) / (step_mean * 1.9), "bip_dofs": float(dofs)}
             for metric in TABLE_44_METRICS:
                 rows.append((seed, "4.4", classification, metric, values44[metric]))
+    # baselines (seed 0, as a cell writes them) and the MSE over inferred steps, from a stream of their own
+    extra = np.random.default_rng(len(cell) + len(segmentation))
+    for seed in seeds:
+        for classification in ("optimal", "nn"):
+            rows.append((seed, "4.4", classification, "bip_mse_inferred", extra.uniform(2.0, 5.0)))
+    for name in ("majority", "linear"):
+        for metric in TABLE_43_METRICS:
+            rows.append((0, "4.3", name, metric, np.nan if metric == "mse" else extra.uniform(0.1, 0.6)))
+    for classification in ("optimal", "nn"):
+        for metric, value in (("hold_mse", 1.0), ("hold_rmse_cm", 9.0), ("mean_mse", 1.5), ("mean_rmse_cm", 7.0)):
+            rows.append((0, "4.4", classification, metric, value))
     metrics = pd.DataFrame(rows, columns=["seed", "table", "classification", "metric", "value"])
     metrics.insert(0, "model", model)
     metrics.insert(0, "segmentation", segmentation)
     metrics.insert(0, "data", data)
     metrics.insert(0, "cell", cell)
     write_csv(cell_dir / "metrics.csv", metrics[METRIC_COLUMNS])
+    write_csv(cell_dir / "bip_basis.csv", pd.DataFrame(
+        [(cell, seed, c, "gaussian(4, 0.05)" if len(c) % 2 else "gaussian(16, 0.004)", 5)
+         for seed in seeds for c in _classes(segmentation)],
+        columns=["cell", "seed", "class", "basis", "n_demos"]))
 
     per_class, confusion = [], []
     k = len(classes)

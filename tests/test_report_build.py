@@ -16,7 +16,7 @@ from _report_fixtures import write_fake_sweep
 
 CONFIGS = [(m, s) for m in ("mtl_rwae", "rwae_cl", "cl") for s in ("seg", "segw", "noseg")]
 FAILED = ("transformer_cl", "seg")
-TABLES = ("table_4_3", "table_4_4", "table_A_1", "thesis_comparison")
+TABLES = ("table_4_3", "table_4_4", "table_A_1", "bip_basis", "thesis_comparison")
 FIGURES = ("fig_4_7_confusion", "fig_4_2_class_distribution", "fig_3_2_zcv", "fig_training_curves",
            "fig_bip_time") + tuple(f"examples_{m}_{s}" for m, s in CONFIGS)
 
@@ -86,7 +86,13 @@ def test_table_values_bold_and_rounding(report):
     root, out, _ = report
     t43 = pd.read_csv(out / "tables" / "table_4_3.csv", keep_default_na=False)
     done = t43[t43["status"] == "done"]
+    base = done[done["model"].isin(["majority", "linear"])]
+    done = done[~done["model"].isin(["majority", "linear"])]
     assert (done["n_seeds"] == 2).all()
+    # one majority and one linear row per segmentation, one seed (they do not depend on it), never bold
+    assert sorted(zip(base["model"], base["segmentation"])) == sorted(
+        (m, s) for m in ("majority", "linear") for s in ("seg", "segw", "noseg"))
+    assert (base["n_seeds"] == 1).all()
     best = pd.to_numeric(done["cel_mean"]).min()
     md = (out / "tables" / "table_4_3.md").read_text()
     assert f"**{best:.5f} ± " in md
@@ -100,7 +106,7 @@ def test_table_values_bold_and_rounding(report):
     assert (pd.to_numeric(done.loc[done["model"] == "cl", "mse_mean"]).isna()).all()
     # the mean is the mean over seeds of metrics.csv
     metrics = pd.read_csv(root / "results" / "ablation" / "model=cl,segmentation=seg" / "metrics.csv")
-    cel = metrics[(metrics["metric"] == "cel")]["value"].mean()
+    cel = metrics[(metrics["metric"] == "cel") & (metrics["classification"] == "nn")]["value"].mean()
     got = done[(done["model"] == "cl") & (done["segmentation"] == "seg")]["cel_mean"].iloc[0]
     assert abs(float(got) - cel) < 1e-5
 
@@ -108,7 +114,8 @@ def test_table_values_bold_and_rounding(report):
 def test_table_order_follows_the_thesis(report):
     _, out, _ = report
     frame = pd.read_csv(out / "tables" / "table_4_4.csv", keep_default_na=False)
-    assert list(zip(frame["model"], frame["segmentation"])) == CONFIGS + [FAILED]
+    baselines = [(m, s) for m in ("hold", "class_mean") for s in ("seg", "segw", "noseg")]
+    assert list(zip(frame["model"], frame["segmentation"])) == CONFIGS + [FAILED] + baselines
 
 
 def test_table_a1_has_domains_and_params(report):
@@ -164,3 +171,22 @@ def test_thesis_values_are_as_printed():
     assert set(thesis["model"]) == {"mtl_rwae", "rwae_cl", "cl"}
     first = thesis.iloc[0]
     assert (first["value"], first["source"]) == ("1.23716", "Table 4.3 row MTL RWAE/Seg")
+
+
+def test_table_44_has_the_baselines_and_the_ratio_to_holding_still(report):
+    root, out, _ = report
+    t44 = pd.read_csv(out / "tables" / "table_4_4.csv", keep_default_na=False)
+    hold = t44[t44["model"] == "hold"]
+    assert len(hold) == 3 and (pd.to_numeric(hold["nn_bip_mse_over_hold_mean"]) == 1.0).all()
+    assert set(t44.loc[t44["model"] == "class_mean", "segmentation"]) == {"seg", "segw", "noseg"}
+    metrics = pd.read_csv(root / "results" / "ablation" / "model=cl,segmentation=seg" / "metrics.csv")
+    nn = metrics[metrics["classification"] == "nn"]
+    ratio = (nn[nn["metric"] == "bip_mse"]["value"] / nn[nn["metric"] == "hold_mse"]["value"].iloc[0]).mean()
+    row = t44[(t44["model"] == "cl") & (t44["segmentation"] == "seg")]
+    assert float(row["nn_bip_mse_over_hold_mean"].iloc[0]) == pytest.approx(ratio, abs=1e-5)
+    md = (out / "tables" / "table_4_4.md").read_text()
+    assert "Hold start pose (baseline)" in md and "oracle timing" in md
+    # the best per group is bold, among the configurations only (baselines never are)
+    for line in md.splitlines():
+        if "(baseline)" in line:
+            assert "**" not in line

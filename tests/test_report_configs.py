@@ -25,6 +25,7 @@ def test_new_model_and_segmentation_names_appear_without_code_changes(tmp_path):
                      segmentations=("seg", "zz_new"), seeds=(3,), failed=False)
     build_report([tmp_path / "results"], tmp_path / "out", figures=False)
     t43 = pd.read_csv(tmp_path / "out" / "tables" / "table_4_3.csv", keep_default_na=False)
+    t43 = t43[~t43["model"].isin(["majority", "linear"])]
     assert list(zip(t43["model"], t43["segmentation"])) == [
         ("mtl_rwae", "seg"), ("mtl_rwae", "zz_new"), ("gru_cl", "seg"), ("gru_cl", "zz_new")]
     md = (tmp_path / "out" / "tables" / "table_4_3.md").read_text()
@@ -54,7 +55,7 @@ def test_sweeps_with_disjoint_seeds_pool_and_overlapping_ones_stay_apart(tmp_pat
     configs = pooled.configurations()
     assert len(configs) == 1 and configs["n_cells"].iloc[0] == 2
     table = T.table_43(T.summarise_metrics(pooled.metrics), configs)
-    assert table.data["n_seeds"].tolist() == [2] and "±" in table.text["CEL"].iloc[0]
+    assert table.data["n_seeds"].tolist()[0] == 2 and "±" in table.text["CEL"].iloc[0]
     apart = load_results([tmp_path / "b", tmp_path / "c"]).configurations()
     assert sorted(apart["variant"]) == ["s1", "s2"]
     assert all(ids[0].startswith(("b/", "c/")) for ids in apart["cell_ids"])
@@ -151,7 +152,8 @@ def test_the_thesis_comparison_uses_the_thesis_profile_run_or_refuses(tmp_path):
     comparison = pd.read_csv(tmp_path / "out2" / "tables" / "thesis_comparison.csv", keep_default_na=False)
     results = load_results(tmp_path / "r")
     ours = results.metrics[(results.metrics["sweep"] == "synthetic-thesis")
-                           & (results.metrics["metric"] == "accuracy")]["value"].mean()
+                           & (results.metrics["metric"] == "accuracy")
+                           & (results.metrics["classification"] == "nn")]["value"].mean()
     row = comparison[(comparison["metric"] == "accuracy") & (comparison["model"] == "cl")]
     assert float(row["ours_mean"].iloc[0]) == pytest.approx(ours, abs=1e-5)
     times = comparison[(comparison["metric"] == "bip_time_mean_s") & (comparison["model"] == "cl")

@@ -89,6 +89,8 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
                         pool, _render_gif, example, path, f"{label}: {example['class']}", max_frames)))
 
         def add_table(table, section):
+            if table is None:  # a table the records have no data for
+                return
             paths = T.write_table(table, tables_dir)
             written.extend(paths)
             artifacts.append(Artifact("table", table.title, table.caption,

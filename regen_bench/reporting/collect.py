@@ -373,6 +373,9 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
 def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
     """Tell apart cells of one configuration whose seeds overlap (see module doc)."""
     records = records.copy()
+    if not metrics.empty:  # baselines carry seed 0 whatever the run: they do not tell runs apart
+        metrics = metrics[~metrics["classification"].isin(["majority", "linear"])
+                          & ~metrics["metric"].isin(["hold_mse", "hold_rmse_cm", "mean_mse", "mean_rmse_cm"])]
     seeds = {cid: set(g["seed"].tolist()) for cid, g in metrics.groupby("cell_id")} \
         if not metrics.empty else {}
     for _, group in records.groupby(["data", "model", "segmentation"], sort=False):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 
 from regen_bench.reporting.collect import model_label, segmentation_label
-from regen_bench.reporting.tablebase import Table, table_suffix
+from regen_bench.reporting.tablebase import Table, status_text, table_suffix
 
 __all__ = ["basis_table", "revision_note", "git_revisions"]
 
@@ -30,38 +30,40 @@ def revision_note(records: pd.DataFrame, data: str) -> str:
             "their numbers may not be comparable.")
 
 
-def basis_table(results, configs: pd.DataFrame, *, data: str | None = None, several: bool = False) -> Table:
-    """The basis BIC chose for each class's primitive, per configuration (seeds joined by " / ")."""
+def basis_table(results, configs: pd.DataFrame, *, data: str | None = None,
+                several: bool = False) -> Table | None:
+    """The basis BIC chose for each class's primitive, per configuration (seeds joined by " / ").
+
+    None when no record of ``data`` carries ``bip_basis.csv`` (records older than it).
+    """
     basis = results.basis
-    classes: list[str] = []
-    rows = []
-    for _, cfg in configs[configs["status"] == "done"].iterrows():
-        b = basis[basis["cell_id"].isin(cfg["cell_ids"])] if not basis.empty else basis
-        if b.empty:
-            continue
-        chosen = {}
-        for cls, g in b.groupby("class", sort=False):
-            if cls not in classes:
-                classes.append(str(cls))
-            chosen[str(cls)] = " / ".join(dict.fromkeys(g.sort_values("seed")["basis"].astype(str)))
-        rows.append(([model_label(cfg["model"]), segmentation_label(cfg["segmentation"])]
-                     + ([str(cfg["variant"])] if cfg["variant"] else []), cfg, chosen))
-    with_variant = any(len(r[0]) == 3 for r in rows)
+    cells = [c for ids in configs["cell_ids"] for c in ids]
+    if basis.empty or not basis["cell_id"].isin(cells).any():
+        return None
+    classes = list(dict.fromkeys(basis.loc[basis["cell_id"].isin(cells), "class"].astype(str)))
+    with_variant = bool((configs["variant"].astype(str) != "").any())
     labels = ["Model", "Segmentation"] + (["Variant"] if with_variant else [])
-    text_rows, data_rows = [], []
-    for label, cfg, chosen in rows:
-        label = label + ([""] if with_variant and len(label) == 2 else [])
+    text_rows, data_rows, spans = [], [], {}
+    for _, cfg in configs.iterrows():
+        label = [model_label(cfg["model"]), segmentation_label(cfg["segmentation"])] + \
+            ([str(cfg["variant"])] if with_variant else [])
+        b = basis[basis["cell_id"].isin(cfg["cell_ids"])]
+        chosen = {str(c): " / ".join(dict.fromkeys(g.sort_values("seed")["basis"].astype(str)))
+                  for c, g in b.groupby("class", sort=False)}
+        if cfg["status"] != "done":
+            spans[len(text_rows)] = len(labels)
+            chosen = {c: "" for c in classes}
+            chosen[classes[0]] = status_text(cfg)
         text_rows.append(label + [chosen.get(c, "-") for c in classes])
         data_rows.append({"model": cfg["model"], "segmentation": cfg["segmentation"], "variant": cfg["variant"],
-                          **{c: chosen.get(c, "") for c in classes}})
+                          "status": status_text(cfg), **{c: chosen.get(c, "") for c in classes}})
     cols = labels + classes
     text = pd.DataFrame(text_rows, columns=cols)
     where = f" on {data}" if several else ""
     return Table(name=f"bip_basis{table_suffix(data, several)}", title=f"BIP basis per primitive{where}",
                  caption="The basis chosen by BIC for each class's primitive (thesis 4.2.2) from the grid "
                          "in conf/bip/default.yaml: kind(number of functions, Gaussian variance); seeds "
-                         "that chose differently are joined by ' / '; 'none': too few training demos. "
-                         "Records older than the basis record have no row.",
-                 data=pd.DataFrame(data_rows, columns=["model", "segmentation", "variant"] + classes),
-                 text=text, bold=pd.DataFrame(False, index=text.index, columns=cols),
-                 latex_columns=cols, n_label_columns=len(labels))
+                         "that chose differently are joined by ' / '; 'none': too few training demos; "
+                         "'-': the record predates the basis record or the class is not in its setting.",
+                 data=pd.DataFrame(data_rows), text=text, bold=pd.DataFrame(False, index=text.index, columns=cols),
+                 latex_columns=cols, n_label_columns=len(labels), spans=spans)
