@@ -161,3 +161,38 @@ def test_report_from_the_smoke_sweep(smoke, tmp_path):
     text = t43[0].read_text()
     for cell in ("mtl_rwae", "rwae_cl", "cl"):
         assert cell in text
+    # every metric table of a fresh sweep has its baselines, per segmentation setting
+    t43 = pd.read_csv(out / "tables" / "table_4_3.csv", keep_default_na=False)
+    t44 = pd.read_csv(out / "tables" / "table_4_4.csv", keep_default_na=False)
+    for table, names in ((t43, ("majority", "linear")), (t44, ("hold", "class_mean"))):
+        assert {(m, s) for m, s in zip(table["model"], table["segmentation"])} >= {
+            (m, s) for m in names for s in ("seg", "segw", "noseg")}
+    ratios = pd.to_numeric(t44.loc[t44["model"].isin(["mtl_rwae", "rwae_cl", "cl"]), "nn_bip_mse_over_hold_mean"])
+    assert ratios.notna().all() and (ratios > 0).all()
+    basis = pd.read_csv(out / "tables" / "bip_basis.csv", keep_default_na=False)
+    assert len(basis) == 9 and (basis["status"] == "done").all()
+    # no thesis-profile run among the smoke records: the comparison says so instead of comparing
+    assert "no thesis-profile run" in (out / "tables" / "thesis_comparison.md").read_text()
+
+
+REFERENCE = ROOT / "results" / "reference" / "synthetic-smoke"
+
+
+def test_the_committed_smoke_reference_reproduces(smoke):
+    """results/reference/synthetic-smoke (``python -m regen_bench +sweep=ablation profile=smoke
+    paths.results=results/reference``) is what the current code computes: same cells, same metric
+    rows, same values (timings excluded; rtol 1e-6 leaves room for float rounding on another CPU)."""
+    import numpy as np
+
+    tmp, _ = smoke
+    assert REFERENCE.is_dir(), f"{REFERENCE} is missing: regenerate it with the command above"
+    ours = {p.parent.name: p.parent for p in (tmp / "results" / "synthetic-smoke").glob("*/status.json")}
+    ref = {p.parent.name: p.parent for p in REFERENCE.glob("*/status.json")}
+    assert sorted(ours) == sorted(ref)
+    keys = ["table", "classification", "metric", "seed"]
+    for name in sorted(ref):
+        a, b = (_metrics(d) for d in (ours[name], ref[name]))
+        a, b = (f[~f["metric"].isin(TIMING)].sort_values(keys).reset_index(drop=True) for f in (a, b))
+        assert a[keys + ["cell", "model", "segmentation"]].equals(b[keys + ["cell", "model", "segmentation"]]), name
+        np.testing.assert_allclose(a["value"].to_numpy(), b["value"].to_numpy(), rtol=1e-6, atol=1e-12,
+                                   equal_nan=True, err_msg=f"{name}: {REFERENCE / name / 'metrics.csv'}")

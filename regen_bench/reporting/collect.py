@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
+from regen_bench.reporting.examples_io import read_examples
 from regen_bench.tracking.records import METRIC_COLUMNS, RecordError, read_json, read_status
 
 __all__ = ["ReportError", "Results", "load_results", "find_cell_dirs", "config_key_columns",
@@ -40,9 +40,12 @@ class ReportError(ValueError):
 #: Thesis row order; other names follow alphabetically.
 MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
 SEGMENTATION_ORDER = ("seg", "segw", "noseg")
-_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL",
-                 "majority": "Majority (baseline)", "linear": "Linear (baseline)",
-                 "hold": "Hold start pose (baseline)", "class_mean": "Class mean, oracle timing (baseline)"}
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "majority": "Majority (baseline)",
+                 "linear": "Linear (baseline)", "hold": "Hold start pose (baseline)",
+                 "class_mean": "Class mean, oracle timing (baseline)"}
+#: metrics.csv rows of the baselines stage (evaluation/baselines.py)
+BASELINE_CLASSIFICATIONS = ("majority", "linear")
+BASELINE_METRICS = ("hold_mse", "hold_rmse_cm", "mean_mse", "mean_rmse_cm")
 _SEGMENTATION_LABELS = {"seg": "Seg", "segw": "SegW", "noseg": "No Seg"}
 
 #: Columns naming one configuration (one table row).
@@ -96,8 +99,7 @@ class Results:
     array-valued columns ``observed, recorded, generated, labels`` and per-file
     ``fps, dof_names_observed, dof_names_controlled, skeleton_edges``.
     ``bench``: rows of every ``bench/bip*.csv`` found, with a ``source`` column.
-    ``basis``: the BIP basis chosen per class and seed (``bip_basis.csv``; absent
-    in records older than it).
+    ``basis``: the BIP basis per class and seed (``bip_basis.csv``, if recorded).
     """
 
     metrics: pd.DataFrame
@@ -196,33 +198,6 @@ def _class_names(record: dict) -> list[str] | None:
         if isinstance(names, (list, tuple)) and names:
             return [str(n) for n in names]
     return None
-
-
-def _read_examples(path: Path, cell_id: str) -> list[dict]:
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError) as exc:
-        raise ReportError(f"{path}: not a readable examples archive ({exc})") from None
-    if "names" not in arrays or "classes" not in arrays:
-        raise ReportError(f"{path}: missing key 'names' or 'classes'; found {sorted(arrays)}")
-    fps = float(arrays["fps"]) if "fps" in arrays else np.nan
-    common = {
-        "fps": fps,
-        "dof_names_observed": [str(s) for s in arrays.get("dof_names_observed", [])] or None,
-        "dof_names_controlled": [str(s) for s in arrays.get("dof_names_controlled", [])] or None,
-        "skeleton_edges": arrays.get("skeleton_edges"),
-    }
-    rows = []
-    for i, (name, cls) in enumerate(zip(arrays["names"], arrays["classes"])):
-        try:
-            rows.append(dict(cell_id=cell_id, index=i, name=str(name), **{"class": str(cls)},
-                             observed=arrays[f"observed_{i}"], recorded=arrays[f"recorded_{i}"],
-                             generated=arrays[f"generated_{i}"],
-                             labels=arrays.get(f"labels_{i}", np.array([], dtype=str)), **common))
-        except KeyError as exc:
-            raise ReportError(f"{path}: example {i} lacks array {exc.args[0]!r}") from None
-    return rows
 
 
 def _tag(frame: pd.DataFrame, info: dict) -> pd.DataFrame:
@@ -326,7 +301,7 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
                 bucket.append(_tag(frame, info))
         path = cell_dir / "examples.npz"
         if path.exists() and info["status"] == "done":
-            for row in _read_examples(path, cell_id):
+            for row in read_examples(path, cell_id):
                 row.update({k: info[k] for k in ("sweep", "data", "model", "segmentation")})
                 row["variant"] = ""
                 examples.append(row)
@@ -374,8 +349,8 @@ def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFra
     """Tell apart cells of one configuration whose seeds overlap (see module doc)."""
     records = records.copy()
     if not metrics.empty:  # baselines carry seed 0 whatever the run: they do not tell runs apart
-        metrics = metrics[~metrics["classification"].isin(["majority", "linear"])
-                          & ~metrics["metric"].isin(["hold_mse", "hold_rmse_cm", "mean_mse", "mean_rmse_cm"])]
+        metrics = metrics[~metrics["classification"].isin(BASELINE_CLASSIFICATIONS)
+                          & ~metrics["metric"].isin(BASELINE_METRICS)]
     seeds = {cid: set(g["seed"].tolist()) for cid, g in metrics.groupby("cell_id")} \
         if not metrics.empty else {}
     for _, group in records.groupby(["data", "model", "segmentation"], sort=False):
