@@ -98,7 +98,8 @@ def test_thesis_identities_hold_through_shared_stages(smoke):
     # classifier of RWAE + CL, and SegW reuses Seg's libraries (same segments) and their optimal metrics
     assert reused == {("rwae_cl-segw", "rwae"), ("rwae_cl-noseg", "rwae"), ("cl-seg", "classifier"),
                       ("cl-segw", "classifier"), ("cl-noseg", "classifier"), ("rwae_cl-segw", "library"),
-                      ("rwae_cl-segw", "optimal"), ("cl-segw", "library"), ("cl-segw", "optimal")}
+                      ("rwae_cl-segw", "optimal"), ("cl-segw", "library"), ("cl-segw", "optimal")} | {
+        (f"{m}-{s}", "baselines") for m in ("rwae_cl", "cl") for s in ("seg", "segw", "noseg")}  # per setting
 
 
 def test_rerun_skips_finished_cells(smoke):
