@@ -30,8 +30,8 @@ def _error(*overrides) -> str:
     ("bip.candidates=[[gaussian,0,0.1]]", "bip.candidates[0]", "integer >= 1", "0"),
     ("bip.candidates=[[gaussian,3,null]]", "bip.candidates[0]", "> 0", "None"),
     ("bip.candidates=[]", "bip.candidates", "non-empty list", "[]"),
-    ("tuning.space.lr.low=0", "tuning.space.lr", "low > 0", "0"),
-    ("tuning.space.lr.log=false tuning.space.lr.low=0", "tuning.space.lr.low", "> 0", "0"),
+    ("tuning=log_lr tuning.space.lr.low=0", "tuning.space.lr", "low > 0", "0"),
+    ("tuning.space.lr.low=0", "tuning.space.lr.low", "> 0", "0"),  # uniform (the default) too
     ("tuning.space.dropout.high=1.5", "tuning.space.dropout.high", "< 1", "1.5"),
     ("tuning.space.lam.low=20", "tuning.space.lam", "low 20.0 > high 10.0", "20"),
     ("tuning.sampler=tpe", "tuning.sampler", "random", "'tpe'"),

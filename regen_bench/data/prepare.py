@@ -182,7 +182,11 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
     train_idx, test_idx = split_train_test(
         labels, test_fraction, rng_split, groups=group_ids,
         split=splits if all(s is not None for s in splits) else None)
-    # CV folds grouped by subject pair like the test split (where the data name the pairs)
+    # CV folds grouped by subject pair like the test split (where the data name enough pairs)
+    if group_ids is not None and n_folds and np.unique(group_ids[train_idx]).size < int(n_folds):
+        logger.warning("%s: %d subject pairs in the training split, fewer than %d folds: folds not grouped",
+                    ds.source, np.unique(group_ids[train_idx]).size, int(n_folds))
+        group_ids = None
     folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds, groups=group_ids) if n_folds else ()
 
     norm_o = Normalizer.fit([recs[i].observed for i in train_idx])
