@@ -60,7 +60,7 @@ def test_anchored_raw_bip_with_optimal_classification_beats_holding_still(prep):
                                [prep.targets[i] for i in test], fps=prep.fps, stream=False)
     hold = _hold_mse(prep)
     assert res["optimal"]["coverage"] == 1.0
-    # measured: about 0.02 vs 0.22 (seed 0, 96 recordings); the bound leaves a wide margin
+    # measured: about 0.33 vs 0.81 (seed 0, 96 recordings; unanchored 0.80)
     assert res["optimal"]["bip_mse"] < 0.5 * hold, (res["optimal"]["bip_mse"], hold)
 
 
