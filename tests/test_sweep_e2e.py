@@ -33,12 +33,9 @@ def _env():
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("smoke")
-    t0 = time.perf_counter()
-    proc = subprocess.run(_sweep_cmd(tmp), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    return tmp, time.perf_counter() - t0
+def smoke(smoke_sweep):
+    """The session's smoke sweep (tests/conftest.py), the same command as ``_sweep_cmd``."""
+    return smoke_sweep
 
 
 def _cells(results: Path):
@@ -115,9 +112,14 @@ def test_rerun_skips_finished_cells(smoke):
     assert before == after
 
 
-def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path):
+@pytest.mark.parametrize("batched", ["true", "false"])
+def test_kill_and_resume_gives_the_uninterrupted_records(smoke, tmp_path, batched):
+    """Killed while a batch of members trains (tuning.batched=true: both trials are claimed
+    together, so the kill lands mid-batch) or while one trial trains (false); the reference
+    records are the batched sweep's, so this also checks the two paths agree (pandas' default
+    float tolerance, rtol 1e-5)."""
     ref_tmp, _ = smoke
-    grid = ["segmentation=seg", "model=mtl_rwae,cl"]  # command-line sweeps override the file's
+    grid = ["segmentation=seg", "model=mtl_rwae,cl", f"tuning.batched={batched}"]
     cmd = _sweep_cmd(tmp_path, *grid)
     proc = subprocess.Popen(cmd, cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
