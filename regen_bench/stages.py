@@ -13,6 +13,9 @@ Stages and what their keys read:
   same segments) and the BIP config.
 - ``optimal``: pipeline metrics under optimal classification, which read only
   the library, gate and test data (so CL Seg and CL SegW share them).
+- ``baselines``: majority / linear classifiers, hold-still and class-mean
+  trajectories; read only the prepared data (one per dataset x setting,
+  shared by the three models).
 """
 
 from __future__ import annotations
@@ -28,11 +31,13 @@ import numpy as np
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
-           "search_batched", "STAGE_VERSIONS"]
+           "run_baselines_stage", "baseline_metric_rows", "basis_rows", "search_batched", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
 
-STAGE_VERSIONS = {"rwae": "1", "mtl": "1", "classifier": "1", "library": "1", "optimal": "1"}
+# searches "2": CV folds grouped by subject pair, thesis loss scaling; optimal "2": bip_mse_inferred
+STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "1", "optimal": "2",
+                  "baselines": "1"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,8 @@ class CellSpec:
     sweep_name: str
     segmentation_name: str
     extra: dict = field(default_factory=dict)
+    recon: str = "sum"          # model.recon: sum | mean (RWAE reconstruction over DOFs)
+    imq_scale: str = "raw"      # model.imq_scale: raw | dim (C = 2 D_z c)
 
     @property
     def cell(self) -> str:
@@ -101,13 +108,22 @@ def sequences_for(prep, idx, both_agents: bool):
 
 
 def _search_config(spec: CellSpec, role: str) -> dict:
-    cfg = {"space": spec.space, "epochs": spec.epochs, "batch_size": spec.batch_size,
+    cfg = {"space": role_space(spec, role), "epochs": spec.epochs, "batch_size": spec.batch_size,
            "n_trials": spec.n_trials, "n_folds": spec.n_folds, "refit_seeds": spec.refit_seeds,
            "patience": spec.patience, "hidden": spec.hidden, "role": role,
            "device": "cpu" if spec.device == "cpu" else "accel"}
     if role != "rwae":
         cfg["setting"] = spec.setting
+    if role in ("rwae", "mtl"):
+        cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
     return cfg
+
+
+def role_space(spec: CellSpec, role: str) -> dict:
+    """The Table A.1 domains a role searches: the classifier ignores latent_dim and lam."""
+    from regen_bench.tuning.space import CLASSIFIER_PARAMS, restrict_space
+
+    return restrict_space(spec.space, CLASSIFIER_PARAMS) if role == "classifier" else dict(spec.space)
 
 
 def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) -> str:
@@ -154,7 +170,8 @@ class _SearchFits:
 
         return NetParams(latent_dim=int(params.get("latent_dim", 16)),
                          lam=float(params.get("lam", 1.0)), lr=float(params["lr"]),
-                         dropout=float(params["dropout"]), hidden=self.spec.hidden)
+                         dropout=float(params["dropout"]), hidden=self.spec.hidden,
+                         recon=self.spec.recon, mmd_scale_by_dim=self.spec.imq_scale == "dim")
 
     def train_config(self, seed: int, desc: str):
         from regen_bench.nets import TrainConfig
@@ -266,7 +283,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     from regen_bench.tuning import parse_space
 
     key = search_key(spec, role, data_key, prep.fingerprint)
-    space = parse_space(spec.space)
+    space = parse_space(role_space(spec, role))
     fits = _SearchFits(spec, role, prep)
     batched = search_batched(spec)
 
@@ -358,7 +375,7 @@ def bip_config(spec: CellSpec):
                      candidates=tuple(tuple(c) for c in b["candidates"]),
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
                      controlled_noise=float(b["controlled_noise"]),
-                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", True)),
+                     noise_floor=float(b.get("noise_floor", 1e-3)), anchor=bool(b.get("anchor", False)),
                      **bip_filter_options(b), seed=derive_seed(spec.seed, "bip-filter"))
 
 
@@ -371,3 +388,44 @@ def bip_filter_options(b: dict) -> dict:
         out[k] = None if out[k] is None else int(out[k])
     out["resample_ratio"], out["roughening"] = float(out["resample_ratio"]), float(out["roughening"])
     return out
+
+
+def run_baselines_stage(cache: StageCache, spec: CellSpec, prep) -> tuple[dict, Any, str]:
+    """The baselines of one dataset x segmentation setting (``evaluation/baselines.py``), cached.
+
+    Returns (values ``{"majority": {...}, "linear": {...}, "regression": {...}}``, CacheHit, key).
+    """
+    from regen_bench.evaluation.baselines import compute_baselines
+
+    key = stage_key("baselines", STAGE_VERSIONS["baselines"], {"setting": spec.setting},
+                    fingerprint=prep.fingerprint, seed=spec.seed)
+
+    def compute(directory: Path):
+        save_json(directory / "baselines.json", compute_baselines(prep))
+        return {}
+
+    hit = cache.get_or_compute("baselines", key, compute)
+    return load_json(Path(hit.path) / "baselines.json"), hit, key
+
+
+def baseline_metric_rows(spec: CellSpec, values: dict) -> list[dict]:
+    """metrics.csv rows (seed 0: baselines do not depend on the refit seed) of the baselines:
+    Table 4.3 with ``classification`` majority / linear, Table 4.4 hold / class-mean
+    errors beside each classification mode."""
+    base = {"cell": spec.cell, "data": spec.data["name"], "segmentation": spec.segmentation_name,
+            "model": spec.model_name, "seed": 0}
+    rows = [{**base, "table": "4.3", "classification": name, "metric": metric, "value": _float(value)}
+            for name in ("majority", "linear") for metric, value in values[name].items()]
+    rows += [{**base, "table": "4.4", "classification": mode, "metric": metric, "value": _float(value)}
+             for mode in ("optimal", "nn") for metric, value in values["regression"].items()]
+    return rows
+
+
+def basis_rows(spec: CellSpec, seed: int, library) -> list[dict]:
+    """bip_basis.csv rows: the basis BIC chose for each class's primitive (None: no primitive)."""
+    return [{"cell": spec.cell, "seed": seed, "class": name, "basis": basis or "none", "n_demos": int(n)}
+            for name, basis, n in zip(library.class_names, library.basis_choice, library.n_demos)]
+
+
+def _float(value) -> float:
+    return float("nan") if value is None else float(value)

@@ -165,7 +165,9 @@ class Conditioner:
         self.command = np.array(initial_command_normalised, dtype=np.float64)
         for filt in self._filters.values():  # sampling filters: an interaction's stream starts afresh
             filt.reseed()
-        # the controlled agent's representation of its current pose (latent: encoded once)
+        # The robot's own start pose is the only controlled-agent datum the pipeline reads
+        # (latent: encoded once, it is z_{t-1} of the first decode; anchoring also conditions
+        # on it). In a human-human evaluation it is the controlled person's first frame.
         self.rep_prev = self.perception.represent_controlled(self.command)
         self._anchor = np.empty(self.library.n_observed + self.library.n_controlled)
 

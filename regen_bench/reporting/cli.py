@@ -73,6 +73,8 @@ class _Report:
     def add_table(self, table, section: str) -> None:
         from regen_bench.reporting import tables as T
 
+        if table is None:  # a table the records have no data for (e.g. bases of old records)
+            return
         paths = T.write_table(table, self.tables_dir)
         self.written.extend(paths)
         self.artifacts.append(Artifact("table", table.title, table.caption,
@@ -132,10 +134,12 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
     sfx = f"_{_slug(data)}" if several else ""
     on = f" ({data})" if several else ""
     section = f"Tables{on}"
-    report.add_table(T.table_43(summary, configs, data=data, several=several), section)
-    report.add_table(T.table_44(summary, configs, data=data, several=several), section)
+    note = T.revision_note(results.records, data)  # flags a run made at several git revisions
+    report.add_table(T.table_43(summary, configs, data=data, several=several, note=note), section)
+    report.add_table(T.table_44(summary, configs, data=data, several=several, note=note), section)
     report.add_table(T.table_a1(results.records, results.trials, configs, data=data, several=several), section)
-    report.add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several), section)
+    report.add_table(T.basis_table(results, configs, data=data, several=several), section)
+    report.add_table(T.thesis_comparison(results, thesis, data=data, several=several), section)
     confusion_rows = _confusion_rows(results, configs, F)
     section = f"Figures{on}"
     report.add_figure(report.draw(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}"),
