@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from regen_bench.stages import (CellSpec, baseline_metric_rows, basis_rows, derive_seed, load_search,
-                                run_baselines_stage, run_library_stage, run_search_stage, search_key)
+from regen_bench.baseline_stage import baseline_metric_rows, basis_rows, run_baselines_stage
+from regen_bench.stages import (CellSpec, derive_seed, load_search, run_library_stage, run_search_stage,
+                                search_key)
 
 __all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
 
