@@ -43,7 +43,8 @@ def spec_from_config(cfg) -> CellSpec:
         extra={"config": c, "torch_threads": int(c.get("torch_threads", 1)),
                "max_parallel_cells": int(c.get("max_parallel_cells", 2)),
                "progress": bool(c.get("progress", False)),
-               "profile_name": prof["name"], "force": bool(c.get("force", False))})
+               "profile_name": prof["name"], "force": bool(c.get("force", False))},
+        recon=str(model.get("recon", "sum")), imq_scale=str(model.get("imq_scale", "raw")))
 
 
 class CellFailedError(RuntimeError):

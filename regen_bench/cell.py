@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from regen_bench.stages import CellSpec, derive_seed, load_search, run_library_stage, run_search_stage, search_key
+from regen_bench.baseline_stage import baseline_metric_rows, basis_rows, run_baselines_stage
+from regen_bench.stages import (CellSpec, derive_seed, load_search, run_library_stage, run_search_stage,
+                                search_key)
 
 __all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
 
@@ -133,7 +135,9 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
-    pipe = ReGenPipeline(perception, load_library(lhit.path), gate, prep.norm_observed, prep.norm_controlled)
+    library = load_library(lhit.path)
+    rows["basis"].extend(basis_rows(spec, s, library))
+    pipe = ReGenPipeline(perception, library, gate, prep.norm_observed, prep.norm_controlled)
     save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
                   observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
     test = list(prep.test_idx)
@@ -163,13 +167,26 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         models, meta = load_search(hit)
         searches[role] = (models, meta, hit)
         stages.append(_stage_row(role, key, hit))
-    rows = {"metrics": [], "per_class": [], "confusion": []}
+    # baselines of this dataset x setting (shared by the three models), beside the configuration's rows
+    baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
+    stages.append(_stage_row("baselines", bkey, bhit))
+    rows = {"metrics": baseline_metric_rows(spec, baselines), "per_class": [], "confusion": [], "basis": []}
     examples = []
     for s in range(spec.refit_seeds):
         generated_nn = _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows)
         if s == 0:
             examples = select_examples(prep, list(prep.test_idx), generated_nn)
     write_record(spec, out, ds, prep, searches, stages, rows, examples, time.perf_counter() - t_start)
+    _write_basis(out, rows["basis"])
     cs = cache.stats()
     cache.close()
     return {"stages_reused": sum(st["reused"] for st in stages[1:]), "stages": len(stages) - 1, "cache": cs}
+
+
+def _write_basis(out: Path, basis: list[dict]) -> None:
+    """bip_basis.csv: the basis BIC chose per class primitive and refit seed."""
+    import pandas as pd
+
+    from regen_bench.tracking.records import write_csv
+
+    write_csv(out / "bip_basis.csv", pd.DataFrame(basis, columns=["cell", "seed", "class", "basis", "n_demos"]))

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from regen_bench.reporting.cli import build_report  # noqa: E402
@@ -24,6 +25,7 @@ def test_new_model_and_segmentation_names_appear_without_code_changes(tmp_path):
                      segmentations=("seg", "zz_new"), seeds=(3,), failed=False)
     build_report([tmp_path / "results"], tmp_path / "out", figures=False)
     t43 = pd.read_csv(tmp_path / "out" / "tables" / "table_4_3.csv", keep_default_na=False)
+    t43 = t43[~t43["model"].isin(["majority", "linear"])]
     assert list(zip(t43["model"], t43["segmentation"])) == [
         ("mtl_rwae", "seg"), ("mtl_rwae", "zz_new"), ("gru_cl", "seg"), ("gru_cl", "zz_new")]
     md = (tmp_path / "out" / "tables" / "table_4_3.md").read_text()
@@ -53,7 +55,7 @@ def test_sweeps_with_disjoint_seeds_pool_and_overlapping_ones_stay_apart(tmp_pat
     configs = pooled.configurations()
     assert len(configs) == 1 and configs["n_cells"].iloc[0] == 2
     table = T.table_43(T.summarise_metrics(pooled.metrics), configs)
-    assert table.data["n_seeds"].tolist() == [2] and "±" in table.text["CEL"].iloc[0]
+    assert table.data["n_seeds"].tolist()[0] == 2 and "±" in table.text["CEL"].iloc[0]
     apart = load_results([tmp_path / "b", tmp_path / "c"]).configurations()
     assert sorted(apart["variant"]) == ["s1", "s2"]
     assert all(ids[0].startswith(("b/", "c/")) for ids in apart["cell_ids"])
@@ -134,3 +136,27 @@ def test_examples_without_edges_animate_as_points(tmp_path):
     assert F.pick_dofs(None, 9) == [6, 7, 8]
     assert F.pick_dofs(["Head_x", "RightHand_x", "RightHand_y", "RightHand_z"], 4) == [1, 2, 3]
     shutil.rmtree(tmp_path)
+
+
+def test_the_thesis_comparison_uses_the_thesis_profile_run_or_refuses(tmp_path):
+    grid = dict(models=("cl",), segmentations=("seg",), failed=False, bench=False, seeds=(0,))
+    write_fake_sweep(tmp_path / "r", sweep="synthetic-quick", profile="quick", **grid)
+    build_report([tmp_path / "r"], tmp_path / "out1", figures=False)
+    md = (tmp_path / "out1" / "tables" / "thesis_comparison.md").read_text()
+    assert "no thesis-profile run of buetepage" in md
+    # a thesis-profile sweep of the same grid (same seed: a variant of its own) is the one compared
+    write_fake_sweep(tmp_path / "r", sweep="synthetic-thesis", profile="thesis", seed=1, **grid)
+    build_report([tmp_path / "r"], tmp_path / "out2", figures=False)
+    md = (tmp_path / "out2" / "tables" / "thesis_comparison.md").read_text()
+    assert "Run compared: synthetic-thesis (thesis profile)" in md and "single run" in md
+    comparison = pd.read_csv(tmp_path / "out2" / "tables" / "thesis_comparison.csv", keep_default_na=False)
+    results = load_results(tmp_path / "r")
+    ours = results.metrics[(results.metrics["sweep"] == "synthetic-thesis")
+                           & (results.metrics["metric"] == "accuracy")
+                           & (results.metrics["classification"] == "nn")]["value"].mean()
+    row = comparison[(comparison["metric"] == "accuracy") & (comparison["model"] == "cl")]
+    assert float(row["ours_mean"].iloc[0]) == pytest.approx(ours, abs=1e-5)
+    times = comparison[(comparison["metric"] == "bip_time_mean_s") & (comparison["model"] == "cl")
+                       & (comparison["segmentation"] == "seg")]
+    assert len(times) == 2  # optimal and NN
+    assert times["difference"].eq("").all() and (times["ratio"].astype(float) > 0).all()

@@ -248,11 +248,17 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
     labels = np.array([r.label for r in recs], dtype=np.int64)
     splits, groups = [r.split for r in recs], [r.group for r in recs]
     rng_split, rng_folds = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
+    group_ids = np.array(groups) if all(g is not None for g in groups) else None
     train_idx, test_idx = split_train_test(
-        labels, test_fraction, rng_split,
-        groups=np.array(groups) if all(g is not None for g in groups) else None,
+        labels, test_fraction, rng_split, groups=group_ids,
         split=splits if all(s is not None for s in splits) else None)
-    folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds) if n_folds else ()
+    # CV folds grouped by subject pair like the test split (where the data name enough pairs)
+    if group_ids is not None and n_folds and np.unique(group_ids[train_idx]).size < int(n_folds):
+        logger.warning("%s: %d subject pairs in the training split, fewer than %d folds: folds not grouped",
+                       ds.source, np.unique(group_ids[train_idx]).size, int(n_folds))
+        group_ids = None
+    folds = stratified_kfold(labels, train_idx, int(n_folds), rng_folds, groups=group_ids) if n_folds else ()
+
     norm_o = Normalizer.fit([recs[i].observed for i in train_idx])
     norm_c = Normalizer.fit([recs[i].controlled for i in train_idx])
     obs = tuple(norm_o.transform(r.observed) for r in recs)

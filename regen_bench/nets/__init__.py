@@ -8,10 +8,16 @@ Plain arrays and dataclasses in and out (no Hydra)::
     z = res.model.encode(x)                       # (n_steps, D) -> (n_steps, D_z)
     state = res.model.initial_state()
     z_t, probs_t, state = res.model.step(x[0], state)   # online, one frame
+
+    # several fits (e.g. the trials x folds of a search) advanced by one optimiser step
+    results = train_members("rwae", [Member(NetParams(latent_dim=8), seed, train_set, val_set),
+                                     Member(NetParams(latent_dim=16), seed + 1, train_set, val_set)],
+                            TrainConfig(epochs=50))
 """
 
 from .classifier import Classifier
 from .io import load_model, save_model
+from .members import Member, train_members
 from .losses import IMQ_SCALES, compute_mmd, compute_mmd_per_step
 from .rwae import RWAE
 from .train import (NetParams, SequenceSet, TrainConfig, TrainResult, evaluate_classifier,
@@ -26,6 +32,8 @@ __all__ = [
     "SequenceSet",
     "train_rwae",
     "train_classifier",
+    "Member",
+    "train_members",
     "evaluate_rwae",
     "evaluate_classifier",
     "save_model",

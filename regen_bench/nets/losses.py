@@ -27,14 +27,16 @@ __all__ = [
     "compute_mmd",
     "compute_mmd_per_step",
     "compute_recon_per_frame",
+    "RECON_REDUCTIONS",
     "compute_weighted_cel_per_frame",
     "combine_losses",
 ]
 
-#: Thesis 4.2.1: C in {0.1, 0.2, 0.5, 1, 2, 5, 10}. With ``scale_by_dim`` (default)
-#: the kernels use C = 2 * D_z * c, the WAE convention for a unit prior:
-#: E||x - y||^2 = 2 D_z for two unit Gaussians, so the mixture stays in its
-#: sensitive range whatever D_z is (Table A.1 searches D_z in 5..20).
+#: Thesis 4.2.1: C in {0.1, 0.2, 0.5, 1, 2, 5, 10}. With ``scale_by_dim``
+#: (``model.imq_scale=dim``) the kernels use C = 2 * D_z * c, the WAE reference
+#: code's convention for a unit prior: E||x - y||^2 = 2 D_z for two unit
+#: Gaussians, so the mixture stays in its sensitive range whatever D_z is.
+#: The networks' default (``model.imq_scale=raw``) is the thesis's literal C.
 IMQ_SCALES: tuple[float, ...] = (0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 
@@ -72,31 +74,59 @@ class _MmdImq(torch.autograd.Function):
             if need_grad:
                 ctx.save_for_backward(x, g)
             return out
-        sq = (x * x).sum(-1)
-        d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
-        d.clamp_min_(0.0)
-        k = dk = None
-        r = torch.empty_like(d)
-        for c in scales:
-            torch.add(d, c, out=r)
-            r.reciprocal_()
-            if k is None:  # first scale initialises the buffers (no zero fill)
-                k = r * c
-                dk = (r * r).mul_(-c) if need_grad else None
-                continue
-            k.add_(r, alpha=c)
-            if need_grad:
-                dk.addcmul_(r, r, value=-c)
+        n, m = x.shape[0], x.shape[1]
+        out = x.new_empty(n)
+        dk_all = x.new_empty(n, m, m) if need_grad else None
+        rows = max(1, KERNEL_CHUNK // (m * m))
+        for i in range(0, n, rows):  # row chunks stay in cache across the 7 scales' passes
+            j = min(n, i + rows)
+            _imq_chunk(x[i:j], w[i:j] if w.shape[0] > 1 else w, scales, out[i:j],
+                       None if dk_all is None else dk_all[i:j])
         if need_grad:
-            ctx.save_for_backward(x, dk.mul_(w))
-        return k.mul_(w).sum((1, 2))
+            ctx.save_for_backward(x, dk_all)
+        return out
 
     @staticmethod
     def backward(ctx, grad_out):
-        x, g = ctx.saved_tensors
-        g = g * grad_out.view(-1, 1, 1)
-        grad_x = torch.baddbmm(g.sum(2, keepdim=True) * x, g, x, alpha=-1.0).mul_(4.0)
+        x, g_all = ctx.saved_tensors
+        grad_x = torch.empty_like(x)
+        rows = max(1, KERNEL_CHUNK // (x.shape[1] * x.shape[1]))
+        for i in range(0, x.shape[0], rows):
+            j = min(x.shape[0], i + rows)
+            g = g_all[i:j] * grad_out[i:j].view(-1, 1, 1)
+            torch.baddbmm(g.sum(2, keepdim=True) * x[i:j], g, x[i:j], alpha=-1.0,
+                          out=grad_x[i:j]).mul_(4.0)
         return grad_x, None, None, None
+
+
+#: Entries of the (rows, M, M) kernel blocks processed at once (about 256 kB of
+#: float32 per buffer): the 7 scales' passes then run in cache instead of
+#: streaming the whole (T, M, M) block through memory 30 times (measured
+#: about 1.4x on the kernel; the same numbers, entry by entry).
+KERNEL_CHUNK = 65536
+
+
+def _imq_chunk(x, w, scales, out, dk_out) -> None:
+    """Rows of :class:`_MmdImq`: ``out = sum W k(d)`` into out ``(r,)``, ``W dk/dd`` into dk_out."""
+    sq = (x * x).sum(-1)
+    d = torch.baddbmm(sq.unsqueeze(2) + sq.unsqueeze(1), x, x.transpose(1, 2), alpha=-2.0)
+    d.clamp_min_(0.0)
+    k = dk = None
+    r = torch.empty_like(d)
+    for c in scales:
+        torch.add(d, c, out=r)
+        r.reciprocal_()
+        if k is None:  # first scale initialises the buffers (no zero fill)
+            k = r * c
+            if dk_out is not None:
+                dk = torch.mul(r, r, out=dk_out).mul_(-c)
+            continue
+        k.add_(r, alpha=c)
+        if dk is not None:
+            dk.addcmul_(r, r, value=-c)
+    if dk is not None:
+        dk.mul_(w)
+    torch.sum(k.mul_(w), (1, 2), out=out)
 
 
 def _mmd_kernel(x, w, scales, need_grad):
@@ -220,15 +250,22 @@ def compute_mmd(q: torch.Tensor, p: torch.Tensor, scales: Sequence[float] = IMQ_
                                 unbiased)[0]
 
 
-def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor) -> torch.Tensor:
-    """Squared reconstruction error per frame, averaged over DOFs.
+RECON_REDUCTIONS = ("sum", "mean")
+
+
+def compute_recon_per_frame(x: torch.Tensor, x_hat: torch.Tensor, reduction: str = "sum") -> torch.Tensor:
+    """Squared reconstruction error per frame.
 
     x, x_hat: ``(n_steps, n_seq, D)``. Returns ``(n_steps, n_seq)``.
-    (The mean over DOFs - the thesis' reported MSE - rather than the sum
-    keeps the term on the scale of the CEL and of lambda * MMD.)
+    ``reduction="sum"`` (default): the thesis's cost c(x, y) = ||x - y||^2 of
+    eq. 2.1, summed over the D DOFs. ``"mean"`` (``model.recon=mean``): averaged
+    over DOFs, which weighs reconstruction 1/D against lambda * MMD and the CEL.
     """
+    if reduction not in RECON_REDUCTIONS:
+        raise ValueError(f"reduction (model.recon) must be 'sum' or 'mean'; got {reduction!r}")
     diff = x_hat - x
-    return (diff * diff).mean(-1)  # cheaper backward than pow(2)
+    sq = diff * diff  # cheaper backward than pow(2)
+    return sq.sum(-1) if reduction == "sum" else sq.mean(-1)
 
 
 def compute_weighted_cel_per_frame(logits: torch.Tensor, targets: torch.Tensor,

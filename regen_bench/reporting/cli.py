@@ -1,7 +1,7 @@
 """``regen-report``: tables and figures from tidy results, no training code involved.
 
     regen-report [RESULTS_DIR ...] [--out DIR] [--no-animations] [--tables-only]
-                 [--max-frames N] [-j JOBS] [-v]
+                 [--max-frames N] [-j JOBS] [--mlflow [URI]] [-v]
 
 Reads every cell (a folder with ``status.json``) under the given results
 folders (default ``results/``) and writes ``tables/``, ``figures/``,
@@ -30,6 +30,7 @@ import pandas as pd
 
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
 from regen_bench.reporting.index import Artifact, write_index
+from regen_bench.reporting.mlflow_export import DEFAULT_TRACKING_URI, export_records
 from regen_bench.reporting.outdir import OutDirError, claim_out_dir, default_out_dir, remove_stale_files
 from regen_bench.tracking.records import RecordError
 
@@ -72,6 +73,8 @@ class _Report:
     def add_table(self, table, section: str) -> None:
         from regen_bench.reporting import tables as T
 
+        if table is None:  # a table the records have no data for (e.g. bases of old records)
+            return
         paths = T.write_table(table, self.tables_dir)
         self.written.extend(paths)
         self.artifacts.append(Artifact("table", table.title, table.caption,
@@ -131,10 +134,12 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
     sfx = f"_{_slug(data)}" if several else ""
     on = f" ({data})" if several else ""
     section = f"Tables{on}"
-    report.add_table(T.table_43(summary, configs, data=data, several=several), section)
-    report.add_table(T.table_44(summary, configs, data=data, several=several), section)
+    note = T.revision_note(results.records, data)  # flags a run made at several git revisions
+    report.add_table(T.table_43(summary, configs, data=data, several=several, note=note), section)
+    report.add_table(T.table_44(summary, configs, data=data, several=several, note=note), section)
     report.add_table(T.table_a1(results.records, results.trials, configs, data=data, several=several), section)
-    report.add_table(T.thesis_comparison(summary, configs, thesis, data=data, several=several), section)
+    report.add_table(T.basis_table(results, configs, data=data, several=several), section)
+    report.add_table(T.thesis_comparison(results, thesis, data=data, several=several), section)
     confusion_rows = _confusion_rows(results, configs, F)
     section = f"Figures{on}"
     report.add_figure(report.draw(lambda: F.confusion_grid(results, data), f"fig_4_7_confusion{sfx}"),
@@ -357,6 +362,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=int, default=40, help="frames per GIF at most (default 40)")
     p.add_argument("-j", "--jobs", type=int, default=None,
                    help="worker processes for example figures and GIFs (default: up to 2)")
+    p.add_argument("--mlflow", nargs="?", const=DEFAULT_TRACKING_URI, default=None,
+                   metavar="URI", help="also export the records to an MLflow tracking store "
+                   f"(default URI: {DEFAULT_TRACKING_URI}; needs pip install -e '.[mlflow]')")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
@@ -373,6 +381,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         paths = build_report(args.results, out, figures=not args.tables_only,
                              animations=not args.no_animations, max_frames=args.max_frames,
                              jobs=args.jobs)
+        if args.mlflow:
+            export_records(args.results, args.mlflow, report=out)
     except (ReportError, RecordError, OutDirError) as exc:
         print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
         return 2

@@ -39,7 +39,12 @@ log = logging.getLogger(__name__)
 #: Thesis row order; other names follow alphabetically.
 MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
 SEGMENTATION_ORDER = ("seg", "segw", "noseg")
-_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL"}
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "majority": "Majority (baseline)",
+                 "linear": "Linear (baseline)", "hold": "Hold start pose (baseline)",
+                 "class_mean": "Class mean, oracle timing (baseline)"}
+#: metrics.csv rows of the baselines stage (evaluation/baselines.py)
+BASELINE_CLASSIFICATIONS = ("majority", "linear")
+BASELINE_METRICS = ("hold_mse", "hold_rmse_cm", "mean_mse", "mean_rmse_cm")
 _SEGMENTATION_LABELS = {"seg": "Seg", "segw": "SegW", "noseg": "No Seg"}
 
 #: Columns naming one configuration (one table row).
@@ -106,6 +111,7 @@ class Results:
     examples: pd.DataFrame
     per_class: pd.DataFrame = field(default_factory=pd.DataFrame)
     bench: pd.DataFrame = field(default_factory=pd.DataFrame)
+    basis: pd.DataFrame = field(default_factory=pd.DataFrame)  # bip_basis.csv rows, if recorded
 
     @property
     def datasets(self) -> list[str]:
@@ -242,7 +248,7 @@ def _cell_info(root: Path, cell_dir: Path, multi_root: bool) -> dict:
         "seconds": float(status.get("seconds") or 0.0),
         "target_fps": _target_fps(record), "class_names": _class_names(record),
         "best_params": record.get("best_params"), "search_space": record.get("search_space"),
-        "record": record,
+        "record": record, "bip_variant": _bip_variant(record),
     }
 
 
@@ -252,7 +258,8 @@ _CELL_FILES = (("trials.csv", "trials", ["role", "trial", "value"]),
                ("history.csv", "history", ["role", "epoch", "split", "loss"]),
                ("class_distribution.csv", "class_distribution", ["level", "class", "timesteps"]),
                ("zcv_example.csv", "zcv", ["t", "position", "velocity", "threshold"]),
-               ("per_class.csv", "per_class", None))
+               ("per_class.csv", "per_class", None),
+               ("bip_basis.csv", "basis", ["seed", "class", "basis"]))
 
 
 def _read_cell_files(cell_dir: Path, info: dict, buckets: dict) -> None:
@@ -338,24 +345,41 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
         examples=finish(pd.DataFrame(examples)) if examples else pd.DataFrame(
             columns=["cell_id", "index", "name", "class", "observed", "recorded", "generated"]),
         per_class=tidy("per_class", ["cell_id"]),
+        basis=tidy("basis", ["cell_id", "seed", "class", "basis"]),
         bench=_read_bench(dirs),
     )
 
 
+def _bip_variant(record: dict) -> str:
+    """``"filter=enkf"``, ``"library=single"``... from a record's axes; "" for the thesis BIP setting."""
+    axes = record.get("axes") or {}
+    parts = [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
+             if axes.get(k) not in (None, default)]
+    return " ".join(parts)
+
+
 def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
-    """Tell apart cells of one configuration whose seeds overlap (see module doc)."""
+    """Tell apart cells of one configuration whose seeds overlap (see module doc); a cell with a
+    non-thesis BIP filter or library is a variant of its own, labelled by it."""
     records = records.copy()
+    if "bip_variant" not in records:
+        records["bip_variant"] = ""
+    records["variant"] = records["bip_variant"].fillna("").astype(str)
+    if not metrics.empty:  # baselines carry seed 0 whatever the run: they do not tell runs apart
+        metrics = metrics[~metrics["classification"].isin(BASELINE_CLASSIFICATIONS)
+                          & ~metrics["metric"].isin(BASELINE_METRICS)]
     seeds = {cid: set(g["seed"].tolist()) for cid, g in metrics.groupby("cell_id")} \
         if not metrics.empty else {}
-    for _, group in records.groupby(["data", "model", "segmentation"], sort=False):
+    for _, group in records.groupby(["data", "model", "segmentation", "variant"], sort=False):
         if len(group) < 2:
             continue
         sets = [seeds.get(cid, set()) for cid in group["cell_id"]]
         overlap = any(sets[i] & sets[j] for i in range(len(sets)) for j in range(i + 1, len(sets)))
         if overlap:
             sweeps = group["sweep"]
-            labels = sweeps if sweeps.nunique() == len(group) else group["cell_id"]
-            records.loc[group.index, "variant"] = labels.astype(str).values
+            labels = (sweeps if sweeps.nunique() == len(group) else group["cell_id"]).astype(str)
+            records.loc[group.index, "variant"] = [" ".join(p for p in (v, lab) if p)
+                                                   for v, lab in zip(group["variant"], labels)]
     return records
 
 
