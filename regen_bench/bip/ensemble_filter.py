@@ -121,26 +121,6 @@ class _SampledFilter(MeanGeneration):
         self.n_resampled = 0
 
     @property
-    def phase(self) -> float:
-        """Current phase estimate in [0, 1]."""
-        return float(self._mean[0])
-
-    @property
-    def phase_velocity(self) -> float:
-        """Current phase-velocity estimate."""
-        return float(self._mean[1])
-
-    @property
-    def state_mean(self) -> np.ndarray:
-        """``(S,)`` copy of the estimate ``[phase, velocity, w]``."""
-        return self._mean.copy()
-
-    @property
-    def weight_mean(self) -> np.ndarray:
-        """``(D * B,)`` copy of the estimated weights."""
-        return self._mean[2:].copy()
-
-    @property
     def members(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the members: ``(x2 (E, 2), w (E, D * B))``."""
         return self._x2.copy(), self._w.copy()

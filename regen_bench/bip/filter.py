@@ -44,9 +44,29 @@ class StepResult(NamedTuple):
 
 
 class MeanGeneration:
-    """Trajectory generation from a filter's state estimate ``self._mean`` ``[phase, velocity, w]``
-    (shared by :class:`BipFilter` and the sampling filters of :mod:`regen_bench.bip.ensemble_filter`;
-    needs ``primitive``, ``_mean``, ``_n_dofs`` and ``_b``)."""
+    """State accessors and trajectory generation from a filter's estimate ``self._mean``
+    ``[phase, velocity, w]`` (shared by :class:`BipFilter` and the sampling filters of
+    :mod:`regen_bench.bip.ensemble_filter`; needs ``primitive``, ``_mean``, ``_n_dofs`` and ``_b``)."""
+
+    @property
+    def phase(self) -> float:
+        """Current phase estimate in [0, 1]."""
+        return float(self._mean[0])
+
+    @property
+    def phase_velocity(self) -> float:
+        """Current phase velocity (phase per time step)."""
+        return float(self._mean[1])
+
+    @property
+    def state_mean(self) -> np.ndarray:
+        """``(S,)`` copy of the estimate ``[phase, velocity, w]``."""
+        return self._mean.copy()
+
+    @property
+    def weight_mean(self) -> np.ndarray:
+        """``(D * B,)`` copy of the estimated (posterior mean) weights."""
+        return self._mean[2:].copy()
 
     def generate(self, n_samples: int = 1, phase_lookahead: float = 0.0, dofs=None) -> np.ndarray:
         """Trajectory from the posterior mean weights on ``linspace(target, 1, n_samples)``,
@@ -177,26 +197,6 @@ class BipFilter(MeanGeneration):
         self._cov = cov
         self._predicted = None
         self.n_steps = 0
-
-    @property
-    def phase(self) -> float:
-        """Current phase estimate in [0, 1]."""
-        return float(self._mean[0])
-
-    @property
-    def phase_velocity(self) -> float:
-        """Current phase velocity (phase per time step)."""
-        return float(self._mean[1])
-
-    @property
-    def state_mean(self) -> np.ndarray:
-        """``(S,)`` copy of ``[phase, velocity, w]``."""
-        return self._mean.copy()
-
-    @property
-    def weight_mean(self) -> np.ndarray:
-        """``(D * B,)`` copy of the posterior weight mean."""
-        return self._mean[2:].copy()
 
     def state_covariance(self) -> np.ndarray:
         """``(S, S)`` dense posterior covariance (a new array)."""
