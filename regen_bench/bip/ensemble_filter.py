@@ -83,17 +83,7 @@ class _SampledFilter(MeanGeneration):
         self.phase_var, self.initial_phase = float(phase_var), float(initial_phase)
         self.cyclic = primitive.cyclic if cyclic is None else bool(cyclic)
         self.seed = seed
-        self._n_dofs, self._b = d, primitive.n_basis
-        m = obs.size
-        contiguous = bool(np.all(obs == np.arange(obs[0], obs[0] + m)))
-        self._obs_index = slice(int(obs[0]), int(obs[0]) + m) if contiguous else obs
-        self._active = np.zeros(d, dtype=bool)
-        self._active[obs] = True
-        self._noise_scale = float(noise_scale)
-        noise = np.asarray(primitive.noise, dtype=np.float64) * float(noise_scale)
-        self._noise_obs = np.ascontiguousarray(noise[obs])
-        self._noise_full = np.where(self._active, noise, float(controlled_noise))
-        self._noise_all = noise
+        self._noise_all = self._set_observation(primitive, obs, d, noise_scale, controlled_noise)
         # the span of the demonstrations (as the factored EKF's): prior draws, roughening
         self._subspace, self._core = ekf.weight_subspace(np.asarray(primitive.weights))
         self.reseed()

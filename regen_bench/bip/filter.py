@@ -68,6 +68,24 @@ class MeanGeneration:
         """``(D * B,)`` copy of the estimated (posterior mean) weights."""
         return self._mean[2:].copy()
 
+    def _set_observation(self, primitive, obs: np.ndarray, d: int, noise_scale: float,
+                         controlled_noise: float) -> np.ndarray:
+        """Observation layout shared by every filter: the observed-DOF index (a slice for a contiguous
+        run: a view, no gather), the active mask ``(D,)`` and the per-DOF noise ``(D,)`` (observed rows
+        from the demos times ``noise_scale``, controlled rows ``controlled_noise``). Returns the scaled
+        demo noise ``(D,)``."""
+        self._n_dofs, self._b = d, primitive.n_basis
+        m = obs.size
+        contiguous = bool(np.all(obs == np.arange(obs[0], obs[0] + m)))
+        self._obs_index = slice(int(obs[0]), int(obs[0]) + m) if contiguous else obs
+        self._active = np.zeros(d, dtype=bool)
+        self._active[obs] = True
+        self._noise_scale = float(noise_scale)
+        noise = np.asarray(primitive.noise, dtype=np.float64) * float(noise_scale)
+        self._noise_obs = np.ascontiguousarray(noise[obs])
+        self._noise_full = np.where(self._active, noise, float(controlled_noise))
+        return noise
+
     def generate(self, n_samples: int = 1, phase_lookahead: float = 0.0, dofs=None) -> np.ndarray:
         """Trajectory from the posterior mean weights on ``linspace(target, 1, n_samples)``,
         ``target = clip(phase + phase_lookahead, 0, 1)``.
@@ -149,17 +167,7 @@ class BipFilter(MeanGeneration):
         self.phase_var, self.initial_phase = float(phase_var), float(initial_phase)
         self.cov_regularization = float(cov_regularization)
         self.cyclic = primitive.cyclic if cyclic is None else bool(cyclic)
-        self._n_dofs, self._b = d, primitive.n_basis
-        # a contiguous run of observed DOFs is indexed by a slice (a view, no gather)
-        m = obs.size
-        contiguous = bool(np.all(obs == np.arange(obs[0], obs[0] + m)))
-        self._obs_index = slice(int(obs[0]), int(obs[0]) + m) if contiguous else obs
-        self._active = np.zeros(d, dtype=bool)
-        self._active[obs] = True
-        self._noise_scale = float(noise_scale)
-        noise = np.asarray(primitive.noise, dtype=np.float64) * float(noise_scale)
-        self._noise_obs = np.ascontiguousarray(noise[obs])
-        self._noise_full = np.where(self._active, noise, float(controlled_noise))
+        self._set_observation(primitive, obs, d, noise_scale, controlled_noise)
         if impl == "factored":
             v, c_w = ekf.weight_subspace(np.asarray(primitive.weights))
             self._subspace = v
