@@ -80,8 +80,8 @@ def test_anchored_raw_bip_with_optimal_classification_beats_holding_still(prep, 
     assert bip < 0.8 * hold, (bip, hold)
 
 
-def test_streaming_equals_batch_step_by_step(prep):
-    torch.manual_seed(1)
+def _latent_pipeline(prep):
+    """An untrained tiny MTL RWAE (seeded by the caller) and a latent BIP library -> a pipeline."""
     net = RWAE(prep.observed[0].shape[1], latent_dim=6, hidden=16, n_classes=len(prep.class_names),
                dropout=0.0).eval()
     obs = [net.encode(x).astype(np.float64) for x in prep.observed]
@@ -89,6 +89,12 @@ def test_streaming_equals_batch_step_by_step(prep):
     lib, *_ = _library(prep, obs, ctl)
     pipe = ReGenPipeline(MtlPerception(net), lib, GateConfig(y_threshold=0.0), prep.norm_observed,
                          prep.norm_controlled)
+    return pipe
+
+
+def test_streaming_equals_batch_step_by_step(prep):
+    torch.manual_seed(1)
+    pipe = _latent_pipeline(prep)
     for i in list(prep.test_idx)[:4]:
         batch = run_interaction(pipe, prep.observed[i], prep.controlled[i][0])
         cmds, prims, phases, secs = stream_interaction(pipe, prep.raw_observed[i], prep.raw_controlled[i][0])
@@ -145,13 +151,7 @@ def test_thesis_bip_reads_only_the_robots_start_pose_of_the_controlled_agent(pre
     """Default (thesis) BIP: the recorded controlled agent enters only as the robot's start pose."""
     assert _anchor_of("default") is False
     torch.manual_seed(2)
-    net = RWAE(prep.observed[0].shape[1], latent_dim=6, hidden=16, n_classes=len(prep.class_names),
-               dropout=0.0).eval()
-    obs = [net.encode(x).astype(np.float64) for x in prep.observed]
-    ctl = [net.encode(x).astype(np.float64) for x in prep.controlled]
-    lib, *_ = _library(prep, obs, ctl)
-    pipe = ReGenPipeline(MtlPerception(net), lib, GateConfig(y_threshold=0.0), prep.norm_observed,
-                         prep.norm_controlled)
+    pipe = _latent_pipeline(prep)
     test = list(prep.test_idx)[:3]
     rng = np.random.default_rng(0)
     scrambled = [np.vstack([c[:1], rng.normal(size=c[1:].shape)]) for c in (prep.controlled[i] for i in test)]

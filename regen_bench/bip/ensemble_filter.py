@@ -147,15 +147,6 @@ class _SampledFilter(MeanGeneration):
         return np.sqrt(np.einsum("e,end->nd", wts, (traj - mean) ** 2))
 
     # ------------------------------------------------------------------ filtering
-    def _observation(self, y) -> np.ndarray:
-        y = np.asarray(y, dtype=np.float64).reshape(-1)
-        if y.shape[0] == self._n_dofs:
-            return y[self._obs_index]
-        if y.shape[0] != self.observed_dofs.shape[0]:
-            raise ValueError(f"observation: expected shape ({self.observed_dofs.shape[0]},) or "
-                             f"({self._n_dofs},), found {y.shape}")
-        return y
-
     def step(self, observation) -> StepResult:
         """Condition on one observation ``(m,)`` (or a full ``(D,)`` vector, of which only the
         observed entries are used). Returns :class:`~regen_bench.bip.filter.StepResult`."""

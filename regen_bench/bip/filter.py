@@ -86,6 +86,16 @@ class MeanGeneration:
         self._noise_full = np.where(self._active, noise, float(controlled_noise))
         return noise
 
+    def _observation(self, y) -> np.ndarray:
+        """``(m,)`` observed values from ``y``: ``(m,)`` as given, or a full ``(D,)`` vector."""
+        y = np.asarray(y, dtype=np.float64).reshape(-1)
+        if y.shape[0] == self._n_dofs:
+            return y[self._obs_index]
+        if y.shape[0] != self.observed_dofs.shape[0]:
+            raise ValueError(f"observation: expected shape ({self.observed_dofs.shape[0]},) or "
+                             f"({self._n_dofs},), found {y.shape}")
+        return y
+
     def generate(self, n_samples: int = 1, phase_lookahead: float = 0.0, dofs=None) -> np.ndarray:
         """Trajectory from the posterior mean weights on ``linspace(target, 1, n_samples)``,
         ``target = clip(phase + phase_lookahead, 0, 1)``.
@@ -225,15 +235,6 @@ class BipFilter(MeanGeneration):
         return ekf.FactoredCovariance(self._subspace, self._cov[2:, 2:].copy())
 
     # ------------------------------------------------------------------ filtering
-    def _observation(self, y) -> np.ndarray:
-        y = np.asarray(y, dtype=np.float64).reshape(-1)
-        if y.shape[0] == self._n_dofs:
-            return y[self._obs_index]
-        if y.shape[0] != self.observed_dofs.shape[0]:
-            raise ValueError(f"observation: expected shape ({self.observed_dofs.shape[0]},) or "
-                             f"({self._n_dofs},), found {y.shape}")
-        return y
-
     def step(self, observation) -> StepResult:
         """Condition on one observation.
 

@@ -177,27 +177,13 @@ def run_study(storage, study_name: str, space: tuple[Domain, ...], n_trials: int
     objective(params, trial_index) -> TrialOutcome(value=..., folds=[...], reason="").
     A failed outcome (value None) is recorded as a FAIL trial with its reason
     and is not rerun. ``heartbeat_interval`` (None: off) and ``grace_period``
-    in seconds: see the module docstring.
+    in seconds: see the module docstring. It is :func:`run_study_batched` with
+    batches of one trial.
     """
-    study = optuna.create_study(storage=storage, study_name=study_name, direction=direction,
-                                load_if_exists=True)
-    dists = to_distributions(space)
-    while True:
-        claimed = _claim(study, n_trials, grace_period)
-        if claimed is None:
-            break
-        idx, trial = claimed
-        params = sample_params(space, seed, idx)
-        log.info("%s: trial %d/%d %s", study_name, idx + 1, n_trials,
-                 ", ".join(f"{k}={v:.4g}" for k, v in params.items()))
-        with _Heartbeat(study, trial, heartbeat_interval):
-            outcome = objective(params, idx)
-        if _reaped(study, trial):
-            log.warning("%s: trial %d (index %d) was failed by a peer that thought this worker dead; "
-                        "its result is dropped and the index runs again", study_name, trial.number, idx)
-            continue
-        _record(study, trial, params, outcome, dists)
-    return study
+    return run_study_batched(storage, study_name, space, n_trials, seed,
+                             lambda entries: [objective(params, idx) for params, idx in entries],
+                             direction=direction, max_batch=1, heartbeat_interval=heartbeat_interval,
+                             grace_period=grace_period)
 
 
 def _record(study: optuna.Study, trial, params: dict, outcome: dict, dists: dict) -> None:
@@ -250,8 +236,12 @@ def run_study_batched(storage, study_name: str, space: tuple[Domain, ...], n_tri
                 break
             batch.append(more)
         entries = [(sample_params(space, seed, idx), idx) for idx, _ in batch]
-        log.info("%s: trials %s as one batch", study_name,
-                 ", ".join(f"{idx + 1}/{n_trials}" for idx, _ in batch))
+        if len(entries) == 1:
+            log.info("%s: trial %d/%d %s", study_name, entries[0][1] + 1, n_trials,
+                     ", ".join(f"{k}={v:.4g}" for k, v in entries[0][0].items()))
+        else:
+            log.info("%s: trials %s as one batch", study_name,
+                     ", ".join(f"{idx + 1}/{n_trials}" for idx, _ in batch))
         with contextlib.ExitStack() as beats:
             for _, trial in batch:
                 beats.enter_context(_Heartbeat(study, trial, heartbeat_interval))
