@@ -36,7 +36,7 @@ __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_
 log = logging.getLogger(__name__)
 
 # searches "2": CV folds grouped by subject pair, thesis loss scaling; optimal "2": bip_mse_inferred
-STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "1", "optimal": "2",
+STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "2", "optimal": "2",
                   "baselines": "1"}
 
 

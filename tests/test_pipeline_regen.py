@@ -167,3 +167,16 @@ def test_thesis_bip_reads_only_the_robots_start_pose_of_the_controlled_agent(pre
     other = run_interaction(pipe, prep.observed[test[0]], prep.controlled[test[0]][0] + 1.0)
     first = run_interaction(pipe, prep.observed[test[0]], prep.controlled[test[0]][0])
     assert not np.allclose(other.commands, first.commands)
+
+
+def test_basis_candidates_keep_each_demo_fit_overdetermined():
+    from regen_bench.pipeline.library import SAMPLES_PER_BASIS, fittable_candidates
+
+    grid = [("gaussian", 3, 0.08), ("gaussian", 8, 0.015), ("gaussian", 24, 0.002), ("polynomial", 5, None)]
+    short = [np.zeros((n, 2)) for n in (6, 8, 10)]          # 5 Hz segments: median 8 steps
+    assert fittable_candidates(grid, short) == [("gaussian", 3, 0.08)]
+    long = [np.zeros((n, 2)) for n in (40, 50, 60)]         # whole NoSeg interactions
+    assert fittable_candidates(grid, long) == [tuple(c) for c in grid]
+    tiny = [np.zeros((3, 2))] * 2                           # nothing fits: the smallest candidate
+    assert fittable_candidates(grid, tiny) == [("gaussian", 3, 0.08)]
+    assert SAMPLES_PER_BASIS >= 2

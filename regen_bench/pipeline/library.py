@@ -20,6 +20,7 @@ from regen_bench.bip.ensemble_filter import check_members
 from regen_bench.bip.options import FILTER_DEFAULTS, make_filter, validate_bip_config
 
 __all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "collect_single", "build_library", "fit_noise",
+           "fittable_candidates",
            "SINGLE_CLASS"]
 
 #: the one class of a ``library: single`` library
@@ -136,6 +137,21 @@ def collect_single(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Sequ
     return [[d for per in demos for d in per]], [[o for per in offsets for o in per]]
 
 
+SAMPLES_PER_BASIS = 2  # per-demo weight fits stay overdetermined (measured: the grid's 8-12 narrow
+                       # Gaussians on 5-12-step segments took the quick CL Seg BIP MSE to 418 vs 1.6 hold)
+
+
+def fittable_candidates(candidates, demos: Sequence[np.ndarray]) -> list[tuple]:
+    """The ``(type, degree, scale)`` candidates a class's demos ``(T_i, D)`` can fit: at most
+    ``median(T_i) / SAMPLES_PER_BASIS`` basis functions (at least the smallest candidate), so BIC
+    chooses among bases that do not interpolate each demonstration exactly."""
+    cands = [(str(t), int(deg), None if s is None else float(s)) for t, deg, s in candidates]
+    sizes = [make_basis(t, degree=deg, scale=s).n_basis for t, deg, s in cands]
+    limit = float(np.median([x.shape[0] for x in demos])) / SAMPLES_PER_BASIS
+    keep = [c for c, n in zip(cands, sizes) if n <= limit]
+    return keep or [cands[int(np.argmin(sizes))]]
+
+
 def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Sequence[tuple]],
                   class_names: Sequence[str], cyclic: Sequence[bool], n_observed: int,
                   config: BipConfig) -> PrimitiveLibrary:
@@ -151,7 +167,7 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
             choices.append(None)
             continue
         n_dofs = d[0].shape[1]
-        cands = [(str(t), int(deg), None if s is None else float(s)) for t, deg, s in config.candidates]
+        cands = fittable_candidates(config.candidates, d)
         if len(cands) > 1:
             basis, table = select_basis(d, candidates=cands, criterion=config.criterion,
                                         phase_offsets=list(offsets[k]))
