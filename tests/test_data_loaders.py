@@ -21,9 +21,9 @@ def bp_root(small, tmp_path_factory):
 
 
 def test_synthetic_via_load_dataset_and_unknown_options():
-    ds = load_dataset("synthetic", seed=1, n_recordings=8, interpolate_gaps=0, frame="recorded")
-    assert ds.fingerprint() == synthetic(1, 8).fingerprint()
-    robot = load_dataset("synthetic", seed=1, n_recordings=8)  # default frame: the robot's
+    ds = load_dataset("synthetic", seed=1, n_recordings=8, interpolate_gaps=0)  # default frame: as recorded
+    assert ds.fingerprint() == synthetic(1, 8).fingerprint() and ds.meta["frame"]["frame"] == "recorded"
+    robot = load_dataset("synthetic", seed=1, n_recordings=8, frame="robot")
     assert robot.meta["frame"]["frame"] == "robot" and robot.fingerprint() != ds.fingerprint()
     with pytest.raises(ValueError, match="bogus.*synthetic"):
         load_dataset("synthetic", bogus=1)

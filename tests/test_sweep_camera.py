@@ -39,3 +39,19 @@ def test_camera_archive_runs_all_nine_cells(tmp_path):
         assert rec["interaction_names"] == ["wave", "handshake", "rocket", "parachute"]
         if rec["axes"]["segmentation"] != "noseg":
             assert rec["segmentation"]["method"] == "motion" and rec["segmentation"]["valid_share"] >= 0.95
+
+
+def test_robot_frame_beats_the_recorded_frame_on_a_jittered_synthetic_set():
+    """The synthetic set with real placement and orientation jitter (every recording under its own
+    turn about the vertical and a 0.5 m placement, as a depth camera sees it): the NoSeg CL network
+    (fixed lr 0.01, dropout 0.1, 12 epochs, three seeds; ``compare_frames``) classifies better in
+    the ``robot`` frame than as recorded. Measured: robot 0.378-0.417, recorded 0.277-0.326, chance
+    0.25. Bound: every robot seed beats every recorded seed, and the medians differ by >= 0.05."""
+    from regen_bench.bench.camera import compare_frames
+
+    ds = build_camera_archive(generate_synthetic(seed=0, n_recordings=60, n_pairs=5),
+                              np.random.default_rng(np.random.SeedSequence([0, 31])))
+    acc = compare_frames(ds, epochs=12)
+    assert min(acc["robot"]) > max(acc["recorded"]), acc
+    assert np.median(acc["robot"]) - np.median(acc["recorded"]) >= 0.05, acc
+    assert np.median(acc["robot"]) > 0.25 + 0.1, acc  # clearly above chance

@@ -36,10 +36,12 @@ LOADERS: dict[str, Callable[..., InteractionDataset]] = {
 }
 
 
-# Frames per loader: Cartesian positions in one shared space -> the robot's frame; NuiSI is already
-# per-agent framed (both agents at the origin of their own body frame) and the human-robot set's robot
-# side is joint angles: both stay as recorded.
-DEFAULT_FRAME: dict[str, str] = {"synthetic": "robot", "archive": "robot", "buetepage": "robot",
+# Frames per loader: a camera's skeletons (archive: people anywhere in the camera's view) -> the
+# robot's frame; motion capture in a fixed lab frame (synthetic, buetepage: the thesis's own data) stays
+# as recorded, as in the thesis (the robot frame is a variant there: built from a human partner's body,
+# it adds that person's height and stance to every input, README "Coordinate frames"); NuiSI is already
+# per-agent framed and the human-robot set's robot side is joint angles: both stay as recorded.
+DEFAULT_FRAME: dict[str, str] = {"synthetic": "recorded", "archive": "robot", "buetepage": "recorded",
                                  "nuisi": "recorded", "buetepage_hr": "recorded"}
 DEFAULT_UP_AXIS: dict[str, str] = {"synthetic": "z", "archive": "auto", "buetepage": "z",
                                    "nuisi": "z", "buetepage_hr": "z"}
