@@ -115,7 +115,8 @@ def test_stats_cli_table_json_and_archive(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["recordings"] == 8 and list(out["classes"]) == list(CLASSES)
     path = write_archive(synthetic(0, 8), tmp_path / "s.npz")
-    assert main(["stats", "data=archive", f"data.path={path}", "--json"]) == 0
+    # the archive loader's default frame is the robot's; the synthetic set's is as recorded
+    assert main(["stats", "data=archive", f"data.path={path}", "data.frame=recorded", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["classes"] == out["classes"]
     assert main(["stats", "data=synthetic", "data.n_recordings=8"]) == 0
     table = capsys.readouterr().out

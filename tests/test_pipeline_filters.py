@@ -141,6 +141,7 @@ def test_single_library_needs_no_classifier(prep):
         assert res[mode]["coverage"] == 1.0
     assert res["optimal"]["bip_mse"] == res["nn"]["bip_mse"]  # no classification to differ
     # Whether one multimodal eBIP beats holding still is a finding, not an invariant: on the revised
-    # synthetic set (60 recordings, whole interactions with 5-9 repetitions) it does not (measured
-    # 1.47 vs 1.24 anchored); the report shows it beside the gated library and the hold baseline.
+    # synthetic set (60 recordings, whole interactions with 5-9 repetitions) it does in the default
+    # recorded frame (measured 0.167 vs 0.375 anchored) and does not in the robot frame (1.47 vs 1.24);
+    # the report shows it beside the gated library and the hold baseline.
     assert np.isfinite(res["nn"]["bip_mse"]) and res["nn"]["bip_mse"] > 0

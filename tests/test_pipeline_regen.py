@@ -51,9 +51,9 @@ def _hold_mse(prep):
 
 
 @pytest.fixture(scope="module")
-def prep_recorded():
+def prep_robot():
     limit_threads(1)
-    ds = load_dataset("synthetic", seed=0, n_recordings=96, frame="recorded")
+    ds = load_dataset("synthetic", seed=0, n_recordings=96, frame="robot")
     return prepare_dataset(ds, setting="seg", seed=0)
 
 
@@ -69,14 +69,14 @@ def _anchored_optimal_bip_mse(prep) -> float:
     return float(res["optimal"]["bip_mse"])
 
 
-def test_anchored_raw_bip_with_optimal_classification_beats_holding_still(prep, prep_recorded):
-    # Recorded (world) coordinates: measured 0.098 vs 0.42 hold-still (seed 0, 96 recordings; 0.02 vs
-    # 0.22 with the generator before the continuous-cycle revision).
-    bip, hold = _anchored_optimal_bip_mse(prep_recorded), _hold_mse(prep_recorded)
-    assert bip < 0.5 * hold, (bip, hold)
-    # The default robot frame: measured 1.06 vs 1.63 (0.33 vs 0.81 with the previous generator): the
-    # anchored BIP still beats holding still, by a smaller margin on the longer, jittered cycles.
+def test_anchored_raw_bip_with_optimal_classification_beats_holding_still(prep, prep_robot):
+    # The default (recorded, world) coordinates: measured 0.098 vs 0.42 hold-still (seed 0, 96
+    # recordings; 0.02 vs 0.22 with the generator before the continuous-cycle revision).
     bip, hold = _anchored_optimal_bip_mse(prep), _hold_mse(prep)
+    assert bip < 0.5 * hold, (bip, hold)
+    # The robot-frame variant: measured 1.06 vs 1.63 (0.33 vs 0.81 with the previous generator): the
+    # anchored BIP still beats holding still, by a smaller margin on the longer, jittered cycles.
+    bip, hold = _anchored_optimal_bip_mse(prep_robot), _hold_mse(prep_robot)
     assert bip < 0.8 * hold, (bip, hold)
 
 

@@ -89,7 +89,7 @@ def test_describe_reports_segmentation_quality(capsys):
     seg = d["preprocessed"]["segmentation"]
     assert set(seg) == {"source", "method", "recordings", "valid", "valid_share", "missing_main",
                         "segments_per_recording"} and seg["method"] == "motion" and seg["recordings"] == 8
-    assert d["frame"]["frame"] == "robot"
+    assert d["frame"]["frame"] == "recorded"  # the synthetic set's default (lab-frame motion capture)
 
 
 def _nuisi(**opts):
