@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from regen_bench.baseline_stage import baseline_metric_rows, basis_rows, run_baselines_stage
-from regen_bench.stages import (CellSpec, derive_seed, load_search, run_library_stage, run_search_stage,
-                                search_key)
+from regen_bench.nets.agents import CONTROLLED, OBSERVED
+from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, run_library_stage,
+                                run_search_stage, search_key)
 
 __all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
 
@@ -88,10 +89,14 @@ def open_cell_storage(spec: CellSpec):
 
 
 def _check_shared_encoder(spec: CellSpec, prep) -> None:
-    if spec.model_kind in ("mtl_rwae", "rwae_cl") and prep.observed[0].shape[1] != prep.controlled[0].shape[1]:
-        raise ValueError(f"model {spec.model_name}: the shared RWAE encoder needs the same number of DOFs "
-                         f"for both agents; data {spec.data['name']} has {prep.observed[0].shape[1]} observed "
-                         f"and {prep.controlled[0].shape[1]} controlled (use model=cl)")
+    """``model.agent_layers`` on this data (ValueError: ``never`` with unequal DOFs); logs the choice."""
+    try:
+        agent_dofs = model_agent_dofs(spec, prep)
+    except ValueError as exc:
+        raise ValueError(f"model {spec.model_name}, data {spec.data['name']}: {exc}") from None
+    if agent_dofs is not None:
+        log.info("%s: agent-specific RWAE input/output layers (observed %d DOFs, controlled %d)",
+                 spec.cell, *agent_dofs)
 
 
 def _stage_row(stage: str, key: str, hit, **extra) -> dict:
@@ -104,13 +109,14 @@ def _perception_for_seed(spec: CellSpec, searches: dict, s: int, data_key: str, 
     from regen_bench.pipeline import MtlPerception, RawPerception, SeparatePerception
 
     kind = spec.model_kind
+    agents = model_agent_dofs(spec, prep)
     if kind == "mtl_rwae":
         net = searches["mtl"][0][s]
-        return MtlPerception(net), {"rwae": net}, f"{search_key(spec, 'mtl', data_key, prep.fingerprint)}/s{s}"
+        return MtlPerception(net), {"rwae": net}, f"{search_key(spec, 'mtl', data_key, prep.fingerprint, agents)}/s{s}"
     if kind == "rwae_cl":
         rwae, clf = searches["rwae"][0][s], searches["classifier"][0][s]
         return (SeparatePerception(rwae, clf), {"rwae": rwae, "classifier": clf},
-                f"{search_key(spec, 'rwae', data_key, prep.fingerprint)}/s{s}")
+                f"{search_key(spec, 'rwae', data_key, prep.fingerprint, agents)}/s{s}")
     clf = searches["classifier"][0][s]
     return RawPerception(clf), {"classifier": clf}, "raw"
 
@@ -119,9 +125,9 @@ def _representations(nets: dict, prep):
     """Per-recording (observed, controlled) trajectories the BIPs see: latent, or raw for CL only."""
     if "rwae" not in nets:
         return list(prep.observed), list(prep.controlled)
-    enc = nets["rwae"]
-    return ([enc.encode(x).astype(np.float64) for x in prep.observed],
-            [enc.encode(x).astype(np.float64) for x in prep.controlled])
+    enc = nets["rwae"]  # each agent through its own input layer (a shared RWAE ignores the id)
+    return ([enc.encode(x, agent=OBSERVED).astype(np.float64) for x in prep.observed],
+            [enc.encode(x, agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
 
 
 def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):

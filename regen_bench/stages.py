@@ -31,7 +31,7 @@ import numpy as np
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
-           "search_batched", "STAGE_VERSIONS"]
+           "search_batched", "model_agent_dofs", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
 
@@ -91,23 +91,28 @@ def derive_seed(seed: int, *parts) -> int:
 
 
 def sequences_for(prep, idx, both_agents: bool):
-    """Per-recording normalised sequences and targets for training.
+    """Per-recording normalised sequences, targets and agent ids (0 observed, 1 controlled).
 
     both_agents: the shared encoder is trained on the observed AND the
     controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
-    Returns (list of ``(T_i, D)``, list of ``(T_i,)``).
+    Returns (list of ``(T_i, D_a)``, list of ``(T_i,)``, list of agent ids).
     """
-    xs, ys = [], []
-    for i in idx:
-        xs.append(prep.observed[i])
-        ys.append(prep.targets[i])
-        if both_agents:
-            xs.append(prep.controlled[i])
-            ys.append(prep.targets[i])
-    return xs, ys
+    pairs = [(prep.observed[i], prep.targets[i], 0) for i in idx] if not both_agents else \
+        [p for i in idx for p in ((prep.observed[i], prep.targets[i], 0), (prep.controlled[i], prep.targets[i], 1))]
+    return [p[0] for p in pairs], [p[1] for p in pairs], [p[2] for p in pairs]
 
 
-def _search_config(spec: CellSpec, role: str) -> dict:
+def model_agent_dofs(spec: CellSpec, prep) -> tuple[int, int] | None:
+    """``model.agent_layers`` (auto | always | never) on the prepared data: the RWAE's per-agent
+    DOFs (observed, controlled) for agent-specific layers, None for the shared ones (and for CL)."""
+    from regen_bench.nets.agents import resolve_agent_dofs
+    if spec.model_kind not in ("mtl_rwae", "rwae_cl"):
+        return None
+    mode = ((spec.extra.get("config") or {}).get("model") or {}).get("agent_layers", "auto")
+    return resolve_agent_dofs(str(mode), prep.observed[0].shape[1], prep.controlled[0].shape[1])
+
+
+def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
     cfg = {"space": role_space(spec, role), "epochs": spec.epochs, "batch_size": spec.batch_size,
            "n_trials": spec.n_trials, "n_folds": spec.n_folds, "refit_seeds": spec.refit_seeds,
            "patience": spec.patience, "hidden": spec.hidden, "role": role,
@@ -116,6 +121,8 @@ def _search_config(spec: CellSpec, role: str) -> dict:
         cfg["setting"] = spec.setting
     if role in ("rwae", "mtl"):
         cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
+        if agent_dofs is not None:  # only when it changes the model: shared-layer keys stay as they were
+            cfg["agent_dofs"] = [int(d) for d in agent_dofs]
     return cfg
 
 
@@ -126,10 +133,11 @@ def role_space(spec: CellSpec, role: str) -> dict:
     return restrict_space(spec.space, CLASSIFIER_PARAMS) if role == "classifier" else dict(spec.space)
 
 
-def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str) -> str:
-    """Stage key of a network search; the plain RWAE does not read the segmentation."""
+def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str, agent_dofs=None) -> str:
+    """Stage key of a network search; the plain RWAE does not read the segmentation.
+    agent_dofs: :func:`model_agent_dofs` (None: shared layers, the key it always had)."""
     fp = data_key if role == "rwae" else prep_fingerprint
-    return stage_key(role, STAGE_VERSIONS[role], _search_config(spec, role), fingerprint=fp,
+    return stage_key(role, STAGE_VERSIONS[role], _search_config(spec, role, agent_dofs), fingerprint=fp,
                      seed=spec.seed)
 
 
@@ -151,6 +159,7 @@ class _SearchFits:
         self.n_classes = len(prep.class_names)
         self.weights = np.asarray(prep.class_weights, dtype=np.float64)
         self.both = role in ("rwae", "mtl")
+        self.agent_dofs = model_agent_dofs(spec, prep) if self.both else None
         self._sets: dict = {}
 
     def sequence_set(self, idx):
@@ -161,8 +170,8 @@ class _SearchFits:
             return None
         key = tuple(int(i) for i in idx)
         if key not in self._sets:
-            xs, ys = sequences_for(self.prep, idx, self.both)
-            self._sets[key] = SequenceSet.from_sequences(xs, ys)
+            xs, ys, agents = sequences_for(self.prep, idx, self.both)
+            self._sets[key] = SequenceSet.from_sequences(xs, ys, None if self.agent_dofs is None else agents)
         return self._sets[key]
 
     def net_params(self, params: dict):
@@ -171,7 +180,8 @@ class _SearchFits:
         return NetParams(latent_dim=int(params.get("latent_dim", 16)),
                          lam=float(params.get("lam", 1.0)), lr=float(params["lr"]),
                          dropout=float(params["dropout"]), hidden=self.spec.hidden,
-                         recon=self.spec.recon, mmd_scale_by_dim=self.spec.imq_scale == "dim")
+                         recon=self.spec.recon, mmd_scale_by_dim=self.spec.imq_scale == "dim",
+                         agent_dofs=self.agent_dofs)
 
     def train_config(self, seed: int, desc: str):
         from regen_bench.nets import TrainConfig
@@ -282,9 +292,9 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     from regen_bench.nets import save_model
     from regen_bench.tuning import parse_space
 
-    key = search_key(spec, role, data_key, prep.fingerprint)
-    space = parse_space(role_space(spec, role))
     fits = _SearchFits(spec, role, prep)
+    key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
+    space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):

@@ -230,7 +230,9 @@ CHECKS: dict[str, list] = {
                 flag("preview", optional=True)],
     "model": [text("name"), one_of("kind", ("mtl_rwae", "rwae_cl", "cl")),
               number("hidden", low=1, integer=True, optional=True), flag("latent", optional=True),
-              one_of("recon", ("sum", "mean"), optional=True), one_of("imq_scale", ("raw", "dim"), optional=True)],
+              one_of("recon", ("sum", "mean"), optional=True), one_of("imq_scale", ("raw", "dim"), optional=True),
+              # = regen_bench.nets.agents.AGENT_LAYER_MODES (literal here: validation runs before torch loads)
+              one_of("agent_layers", ("auto", "always", "never"), optional=True)],
     "segmentation": [text("name"), one_of("setting", ("seg", "segw", "noseg")),
                      number("zcv_threshold", low=0, low_open=True, optional=True, nullable=True),
                      one_of("segment_source", SEGMENT_SOURCES, optional=True),

@@ -5,3 +5,4 @@ hidden: 64
 latent: false
 recon: sum              # unused (no RWAE); kept so model.recon / model.imq_scale override every model
 imq_scale: raw
+agent_layers: auto      # unused (no RWAE); kept so model.agent_layers overrides every model

@@ -29,7 +29,8 @@ def network_rows(spec, seed: int, perception, nets: dict, prep, test) -> dict:
     if "rwae" in nets:
         xs = [prep.observed[i] for i in test] + [prep.controlled[i] for i in test]
         ys = [prep.targets[i] for i in test] * 2
-        recon = float(evaluate_rwae(nets["rwae"], SequenceSet.from_sequences(xs, ys))["recon_mse"])
+        agents = [0] * len(test) + [1] * len(test)  # an agent-specific RWAE reconstructs each agent's own DOFs
+        recon = float(evaluate_rwae(nets["rwae"], SequenceSet.from_sequences(xs, ys, agents))["recon_mse"])
     net_m, cm, scores = evaluate_networks(probs, [prep.targets[i] for i in test], prep.class_names, recon)
     rows = {"metrics": [metric_row(spec, seed, "4.3", "nn", m, v) for m, v in net_m.items()],
             "per_class": [], "confusion": []}

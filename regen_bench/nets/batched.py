@@ -31,6 +31,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from .agents import compute_agent_recon_per_frame, pad_dofs, select_by_agent
 from .layers import SIGMA_FLOOR, make_dropout_mask, run_encoder_recurrence
 from .losses import (combine_losses, compute_mmd_per_step, compute_recon_per_frame,
                      compute_weighted_cel_per_frame)
@@ -148,9 +149,28 @@ def _mlp(x, p: dict, prefix: str, mask):
     return _linear(h, p[f"{prefix}.3.weight"], p[f"{prefix}.3.bias"])
 
 
-def _rwae_forward(p: dict, x, noise: dict, d_max: int) -> dict:
-    """Stacked :meth:`RWAE.forward_tm`: z, z_prior ``(T, M, N, D_max)``, x_hat, logits."""
-    pre = _linear(x, p["enc_x.weight"], p["enc_x.bias"])
+def _agent_linears(x, p: dict, prefix: str, agent_dofs, agents, inputs: bool):
+    """Per-agent stacked layers ``prefix.<a>`` (agent models): each sequence gets its agent's.
+
+    inputs: the encoder's x_t layers (agent a reads its own D_a columns of x),
+    else the decoder's output layers (outputs zero-padded to D_max).
+    """
+    width = max(agent_dofs)
+    outs = []
+    for a, d in enumerate(agent_dofs):
+        w, b = p[f"{prefix}.{a}.weight"], p[f"{prefix}.{a}.bias"]
+        outs.append(_linear(x[..., :d], w, b) if inputs else pad_dofs(_linear(x, w, b), width))
+    return select_by_agent(outs, agents)
+
+
+def _rwae_forward(p: dict, x, noise: dict, d_max: int, agents=None, agent_dofs=None) -> dict:
+    """Stacked :meth:`RWAE.forward_tm`: z, z_prior ``(T, M, N, D_max)``, x_hat, logits.
+
+    agents ``(M, N)`` and agent_dofs: members with agent-specific layers."""
+    if agent_dofs is None:
+        pre = _linear(x, p["enc_x.weight"], p["enc_x.bias"])
+    else:
+        pre = _agent_linears(x, p, "enc_x", agent_dofs, agents, inputs=True)
     eps = noise["eps"]
     if eps is None:
         eps = pre.new_zeros(pre.shape[:3] + (d_max,))
@@ -164,7 +184,13 @@ def _rwae_forward(p: dict, x, noise: dict, d_max: int) -> dict:
     if "head.0.weight" in p:
         out["logits"] = _mlp(z, p, "head", noise.get("head"))
         parts.append(torch.softmax(out["logits"], dim=-1))
-    out["x_hat"] = _mlp(torch.cat(parts, dim=-1), p, "decoder", noise["dec"])
+    if agent_dofs is None:
+        out["x_hat"] = _mlp(torch.cat(parts, dim=-1), p, "decoder", noise["dec"])
+        return out
+    h = F.relu(_linear(torch.cat(parts, dim=-1), p["decoder.0.weight"], p["decoder.0.bias"]))
+    if noise["dec"] is not None:
+        h = h * noise["dec"]
+    out["x_hat"] = _agent_linears(h, p, "dec_out", agent_dofs, agents, inputs=False)
     return out
 
 
@@ -200,13 +226,16 @@ def compute_classifier_losses(leaves: list[dict], batches, dropouts, gens, train
 
 
 def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int, lam,
-                          mmd_factor, reduction: str | None = None) -> tuple[dict, torch.Tensor | None]:
+                          mmd_factor, reduction: str | None = None, agents=None,
+                          agent_dofs=None) -> tuple[dict, torch.Tensor | None]:
     """Per-member eq. 3.2 terms of stacked RWAE / MTL RWAE members, each ``(M,)``.
 
     p: stacked parameters ``name -> (M, ...)``; x ``(T, M, N, D)``; mask
     ``(T, M, N)`` bool; y ``(T, M, N)`` int64 or None; weights ``(K,)`` or
     None; lam, mmd_factor ``(M,)``; reduction: the reconstruction error over
-    DOFs (the members' RWAE ``recon`` option; None: the loss default). Each
+    DOFs (the members' RWAE ``recon`` option; None: the loss default);
+    agents ``(M, N)`` and agent_dofs: agent-specific members (the
+    reconstruction over each sequence's own agent's DOFs). Each
     term is the member's mean over its valid frames, as
     :func:`~regen_bench.nets.losses.combine_losses`.
     Returns (terms, logits ``(T, M, N, K)`` or None).
@@ -216,10 +245,13 @@ def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int,
     zero = torch.zeros_like(mf)
     terms = {}
     total = torch.zeros_like(n_valid)
-    out = _rwae_forward(p, x, noise, d_max)
+    out = _rwae_forward(p, x, noise, d_max, agents, agent_dofs)
     logits = out.get("logits")
-    recon = (compute_recon_per_frame(x, out["x_hat"]) if reduction is None
-             else compute_recon_per_frame(x, out["x_hat"], reduction))
+    if agent_dofs is not None:
+        recon = compute_agent_recon_per_frame(x, out["x_hat"], agents, agent_dofs, reduction or "sum")
+    else:
+        recon = (compute_recon_per_frame(x, out["x_hat"]) if reduction is None
+                 else compute_recon_per_frame(x, out["x_hat"], reduction))
     terms["recon"] = torch.where(mask, recon, zero).sum((0, 2)) / n_valid
     t, m, n, _ = x.shape
     s = mmd_factor.rsqrt().view(1, m, 1, 1)

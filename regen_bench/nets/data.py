@@ -23,11 +23,15 @@ class SequenceSet:
     real frame); targets: ``(n_seq, T_max)`` int64 class per frame or None
     (any value on padded frames). Padded frames never reach a loss; the
     recurrence is causal, so trailing padding never changes valid outputs.
+    agents: ``(n_seq,)`` int64 agent id per sequence (0 observed, 1
+    controlled) or None; a model with agent-specific layers reads each
+    sequence's first D_a columns only (D = the widest agent's D_a).
     """
 
     x: np.ndarray
     mask: np.ndarray
     targets: np.ndarray | None = None
+    agents: np.ndarray | None = None
 
     def __post_init__(self):
         x = np.asarray(self.x)
@@ -51,24 +55,45 @@ class SequenceSet:
             if (t < 0).any():
                 raise ValueError("SequenceSet.targets has negative classes on unmasked frames")
             object.__setattr__(self, "targets", t)
+        if self.agents is not None:
+            a = np.asarray(self.agents)
+            if a.shape != (x.shape[0],) or not np.issubdtype(a.dtype, np.integer) or (a < 0).any():
+                raise ValueError(f"SequenceSet.agents must be ({x.shape[0]},) non-negative integers; got "
+                                 f"shape {a.shape}, dtype {a.dtype}")
+            object.__setattr__(self, "agents", a.astype(np.int64))
 
     @classmethod
-    def from_sequences(cls, xs: Sequence[np.ndarray],
-                       targets: Sequence[np.ndarray] | None = None) -> "SequenceSet":
-        """Pad a list of ``(n_steps_i, D)`` arrays (and ``(n_steps_i,)`` targets)."""
+    def from_sequences(cls, xs: Sequence[np.ndarray], targets: Sequence[np.ndarray] | None = None,
+                       agents: Sequence[int] | None = None) -> "SequenceSet":
+        """Pad a list of ``(n_steps_i, D)`` arrays (and ``(n_steps_i,)`` targets).
+
+        agents: an agent id per sequence; then each agent's sequences share one
+        width D_a, the agents' widths may differ and frames are zero-padded to the widest.
+        """
         if len(xs) == 0:
             raise ValueError("from_sequences: no sequences given")
         d = np.asarray(xs[0]).shape[1]
+        widths = None
+        if agents is not None:
+            if len(agents) != len(xs):
+                raise ValueError(f"from_sequences: {len(agents)} agent ids for {len(xs)} sequences")
+            widths = {}
+            for i, (a, s) in enumerate(zip(agents, xs)):
+                w = widths.setdefault(int(a), np.shape(s)[-1])
+                if np.ndim(s) != 2 or np.shape(s)[1] != w:
+                    raise ValueError(f"from_sequences: sequence {i} of agent {a} has shape {np.shape(s)}, "
+                                     f"expected (n_steps, {w}) like the agent's first")
+            d = max(widths.values())
         t_max = max(len(s) for s in xs)
         x = np.zeros((len(xs), t_max, d), np.float32)
         mask = np.zeros((len(xs), t_max), bool)
         y = None if targets is None else np.zeros((len(xs), t_max), np.int64)
         for i, s in enumerate(xs):
             s = np.asarray(s)
-            if s.ndim != 2 or s.shape[1] != d:
+            if widths is None and (s.ndim != 2 or s.shape[1] != d):
                 raise ValueError(f"from_sequences: sequence {i} has shape {s.shape}, expected "
                                  f"(n_steps, {d})")
-            x[i, :len(s)] = s
+            x[i, :len(s), :s.shape[1]] = s
             mask[i, :len(s)] = True
             if y is not None:
                 ti = np.asarray(targets[i])
@@ -76,7 +101,7 @@ class SequenceSet:
                     raise ValueError(f"from_sequences: targets {i} has shape {ti.shape}, "
                                      f"expected ({len(s)},)")
                 y[i, :len(s)] = ti
-        return cls(x, mask, y)
+        return cls(x, mask, y, None if agents is None else np.asarray(agents, dtype=np.int64))
 
     @property
     def n_seq(self) -> int:
@@ -97,7 +122,8 @@ class SequenceSet:
         """Rows ``index`` (array of ints or bool mask) as a new set."""
         idx = np.asarray(index)
         return SequenceSet(self.x[idx], self.mask[idx],
-                           None if self.targets is None else self.targets[idx])
+                           None if self.targets is None else self.targets[idx],
+                           None if self.agents is None else self.agents[idx])
 
 
 class DeviceSet:
@@ -111,6 +137,7 @@ class DeviceSet:
         self.y = None
         if need_targets:
             self.y = torch.from_numpy(np.ascontiguousarray(data.targets.T)).to(device)
+        self.agents = None if data.agents is None else torch.from_numpy(data.agents).to(device)
         self.lengths = data.lengths
         self.n = data.n_seq
 
@@ -122,6 +149,12 @@ class DeviceSet:
         mb = self.mask[:t].index_select(1, ii)
         yb = None if self.y is None else self.y[:t].index_select(1, ii)
         return xb, mb, yb
+
+    def agents_of(self, idx: np.ndarray) -> torch.Tensor | None:
+        """``(len(idx),)`` agent ids of the sequences ``idx`` (None: the set has none)."""
+        if self.agents is None:
+            return None
+        return self.agents.index_select(0, torch.from_numpy(np.asarray(idx)).to(self.agents.device))
 
 
 def check_weights(class_weights, n_classes: int, device) -> torch.Tensor | None:

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from .agents import check_agent_set
 from .batched import (compute_classifier_losses, compute_member_losses, draw_noise, pad_params,
                       unpad_params)
 from .classifier import Classifier
@@ -112,8 +113,9 @@ class _Stack:
         self.kind, self.d_max = kind, d_max
         self.dims = {"hidden": hidden, "n_classes": n_classes, "d_max": d_max}
 
-    def losses(self, part, batches, weights, training: bool, gens):
-        """part: states; batches: per member (x, mask, y) time-major.
+    def losses(self, part, batches, weights, training: bool, gens, agents=None):
+        """part: states; batches: per member (x, mask, y) time-major; agents: per member its
+        ``(N_j,)`` agent ids (agent-specific RWAEs) or None.
 
         Returns (terms ``(M',)`` each, valid frames per member ``(M',)``).
         """
@@ -133,6 +135,12 @@ class _Stack:
             mask[:xb.shape[0], j, :xb.shape[1]] = mb
             if y is not None:
                 y[:xb.shape[0], j, :xb.shape[1]] = yb
+        ids = None
+        agent_dofs = getattr(part[0].model, "agent_dofs", None)
+        if agent_dofs is not None:  # padded sequence slots: agent 0, masked out of every term
+            ids = torch.zeros(len(part), n_max, dtype=torch.int64, device=like.device)
+            for j, a in enumerate(agents):
+                ids[j, :a.shape[0]] = a
         spec = [(s.member.params.dropout, s.d_z) for s in part]
         noise = draw_noise(spec, [b[0].shape[:2] for b in batches], self.dims, training, gens, x)
         p = {k: torch.stack([s.leaves[k] for s in part]) for k in part[0].leaves}
@@ -140,7 +148,7 @@ class _Stack:
         factor = x.new_tensor([2.0 * s.d_z if s.member.params.mmd_scale_by_dim else 1.0
                                for s in part])
         terms, _ = compute_member_losses(p, x, mask, y, weights, noise, self.d_max, lam, factor,
-                                         getattr(part[0].model, "recon", None))
+                                         getattr(part[0].model, "recon", None), ids, agent_dofs)
         return terms, mask.sum((0, 2))
 
 
@@ -155,8 +163,10 @@ def _train_epoch(stack, active, opt, cfg, weights, epoch):
         part = [s for s in active if s.active and start < s.tr.n]
         if not part:
             break
-        batches = [s.tr.batch(s.perm[start:start + cfg.batch_size]) for s in part]
-        terms, nv = stack.losses(part, batches, weights, True, [s.gen for s in part])
+        idxs = [s.perm[start:start + cfg.batch_size] for s in part]
+        batches = [s.tr.batch(i) for s, i in zip(part, idxs)]
+        agents = [s.tr.agents_of(i) for s, i in zip(part, idxs)]
+        terms, nv = stack.losses(part, batches, weights, True, [s.gen for s in part], agents)
         loss = terms["loss"]
         finite = torch.isfinite(loss)
         opt.zero_grad(set_to_none=True)
@@ -190,8 +200,10 @@ def _validate(stack, states, weights, chunk: int) -> dict:
     present = []
     for start in range(0, max(s.va.n for s in states), chunk):
         part = [s for s in states if start < s.va.n]
-        batches = [s.va.batch(np.arange(start, min(s.va.n, start + chunk))) for s in part]
-        terms, nv = stack.losses(part, batches, weights, False, [gens[s.j] for s in part])
+        idxs = [np.arange(start, min(s.va.n, start + chunk)) for s in part]
+        batches = [s.va.batch(i) for s, i in zip(part, idxs)]
+        agents = [s.va.agents_of(i) for s, i in zip(part, idxs)]
+        terms, nv = stack.losses(part, batches, weights, False, [gens[s.j] for s in part], agents)
         present = [k for k in _TERMS if k in terms]
         vals = {k: terms[k].tolist() for k in present}
         for i, (s, n) in enumerate(zip(part, nv.tolist())):
@@ -261,6 +273,9 @@ def _check_members(kind, members, cfg, n_classes):
         if n_classes:
             check_targets(m.train, n_classes, f"member {i} train")
             check_targets(m.val, n_classes, f"member {i} val")
+        if kind == "rwae":
+            check_agent_set(m.params.agent_dofs, m.train, f"member {i} train")
+            check_agent_set(m.params.agent_dofs, m.val, f"member {i} val")
 
 
 def train_members(kind: str, members: list[Member], cfg: TrainConfig = TrainConfig(),

@@ -27,6 +27,12 @@ bookkeeping per step, the ``x_t`` half of the first encoder layer is one
 matmul for all steps before the loop, and the prior, head, decoder and
 losses run vectorised over time after it. :func:`run_encoder_reference` is
 the plain-autograd version of the same recurrence (tests check both agree).
+
+Agents: with ``agent_dofs = (D_0, D_1)`` the x_t half of Enc's first layer
+(``enc_x.<a>``) and Dec's last layer (``dec_out.<a>``) exist once per agent
+(:mod:`~regen_bench.nets.agents`); batches then carry an agent id per
+sequence and frames padded to ``D_max``. Without it (default) the model is
+the thesis's, with the same parameters, names and numbers as before.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .agents import check_agent_ids, compute_agent_recon_per_frame, pad_dofs, select_by_agent
 from .layers import (SIGMA_FLOOR, FastDropout, make_dropout_mask, run_encoder_recurrence,
                      run_encoder_reference)
 from .losses import (combine_losses, compute_mmd_per_step,
@@ -73,13 +80,18 @@ class RWAE(nn.Module):
     (WAE convention) instead of the raw c in {0.1, ..., 10}. recon: ``"sum"``
     (thesis eq. 2.1, squared error summed over DOFs) or ``"mean"`` over DOFs.
 
+    agent_dofs: None (one encoder input and decoder output layer for both
+    agents) or per-agent DOFs ``(D_0, D_1)`` with ``n_dofs = max(agent_dofs)``:
+    agent-specific input/output layers (agent 0 observed, 1 controlled).
+
     Batches are ``(n_seq, n_steps, D)``; the model works time-major inside.
     """
 
     def __init__(self, n_dofs: int, latent_dim: int = 16, hidden: int = 64, n_classes: int = 0,
                  dropout: float = 0.1, lam: float = 1.0, mmd_scale_by_dim: bool = True,
-                 recon: str = "sum"):
+                 recon: str = "sum", agent_dofs=None):
         super().__init__()
+        agent_dofs = _check_agent_dofs(agent_dofs, n_dofs)
         if n_dofs < 1 or latent_dim < 1 or hidden < 1 or n_classes < 0:
             raise ValueError(f"RWAE sizes must be positive: n_dofs={n_dofs}, latent_dim="
                              f"{latent_dim}, hidden={hidden}, n_classes={n_classes}")
@@ -88,25 +100,46 @@ class RWAE(nn.Module):
         self.config = dict(n_dofs=int(n_dofs), latent_dim=int(latent_dim), hidden=int(hidden),
                            n_classes=int(n_classes), dropout=float(dropout), lam=float(lam),
                            mmd_scale_by_dim=bool(mmd_scale_by_dim), recon=str(recon))
+        if agent_dofs is not None:  # absent for the shared model: its sidecar stays as it was
+            self.config["agent_dofs"] = list(agent_dofs)
+        self.agent_dofs = agent_dofs
         self.n_dofs, self.latent_dim, self.hidden = n_dofs, latent_dim, hidden
         self.n_classes, self.p_drop, self.lam = n_classes, float(dropout), float(lam)
         self.mmd_scale_by_dim = mmd_scale_by_dim
         self.recon = str(recon)
         # Enc: Linear(D + D_z -> H) split into its x part (bias here) and z part.
-        self.enc_x = nn.Linear(n_dofs, hidden)
+        self.enc_x = (nn.Linear(n_dofs, hidden) if agent_dofs is None
+                      else nn.ModuleList(nn.Linear(d, hidden) for d in agent_dofs))
         self.enc_z = nn.Linear(latent_dim, hidden, bias=False)
         self.enc_out = nn.Linear(hidden, 2 * latent_dim)
         self.prior = _mlp(latent_dim, hidden, 2 * latent_dim, dropout)
         self.head = _mlp(latent_dim, hidden, n_classes, dropout) if n_classes else None
-        self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
+        if agent_dofs is None:
+            self.decoder = _mlp(2 * latent_dim + n_classes, hidden, n_dofs, dropout)
+        else:  # Dec's hidden layer shared, its last layer per agent
+            self.decoder = nn.Sequential(nn.Linear(2 * latent_dim + n_classes, hidden), nn.ReLU(),
+                                         FastDropout(dropout))
+            self.dec_out = nn.ModuleList(nn.Linear(hidden, d) for d in agent_dofs)
         self.use_fused = True  # hand-written BPTT of the recurrence (False: plain autograd)
         self.fused_mmd = True  # analytic MMD-kernel gradient (False: plain autograd)
         self.compile_kernels = False  # torch.compile the MMD kernel (see compute_mmd_per_step)
 
     # ------------------------------------------------------------------ core
-    def _encode_tm(self, x_tm: torch.Tensor, sample: bool) -> torch.Tensor:
-        """x_tm ``(T, N, D)`` -> z ``(T, N, D_z)`` (samples if ``sample``, else mu)."""
-        pre = self.enc_x(x_tm)   # the x_t half of Enc's first layer, all steps at once
+    def _input_tm(self, x_tm: torch.Tensor, agents: torch.Tensor | None) -> torch.Tensor:
+        """The x_t half of Enc's first layer, all steps at once: ``(T, N, D) -> (T, N, H)``."""
+        if self.agent_dofs is None:
+            return self.enc_x(x_tm)
+        check_agent_ids(agents, len(self.agent_dofs), x_tm.shape[1])
+        # each agent's layer reads its own D_a columns only: padded DOFs have no influence
+        return select_by_agent([lin(x_tm[..., :d]) for lin, d in zip(self.enc_x, self.agent_dofs)],
+                               agents)
+
+    def _encode_tm(self, x_tm: torch.Tensor, sample: bool,
+                   agents: torch.Tensor | None = None) -> torch.Tensor:
+        """x_tm ``(T, N, D)`` -> z ``(T, N, D_z)`` (samples if ``sample``, else mu).
+
+        agents: ``(N,)`` agent ids (agent-specific models only)."""
+        pre = self._input_tm(x_tm, agents)
         n_steps, n_seq, _ = pre.shape
         drop = self.training and self.p_drop > 0
         dmask = None
@@ -127,14 +160,19 @@ class RWAE(nn.Module):
         """z_{t-1} for every t, with z_{-1} = 0: ``(T, N, D_z)``."""
         return torch.cat([torch.zeros_like(z[:1]), z[:-1]], dim=0)
 
-    def _decode_tm(self, z: torch.Tensor, z_prev: torch.Tensor):
-        """Head and decoder, vectorised over time. Returns (x_hat, logits or None)."""
+    def _decode_tm(self, z: torch.Tensor, z_prev: torch.Tensor, agents: torch.Tensor | None = None):
+        """Head and decoder, vectorised over time. Returns (x_hat ``(T, N, D)``, logits or None);
+        agent-specific models: x_hat padded with zeros beyond each agent's D_a."""
         logits = None
         parts = [z, z_prev]
         if self.head is not None:
             logits = self.head(z)
             parts.append(torch.softmax(logits, dim=-1))
-        return self.decoder(torch.cat(parts, dim=-1)), logits
+        h = self.decoder(torch.cat(parts, dim=-1))
+        if self.agent_dofs is None:
+            return h, logits
+        check_agent_ids(agents, len(self.agent_dofs), z.shape[1])
+        return select_by_agent([pad_dofs(lin(h), self.n_dofs) for lin in self.dec_out], agents), logits
 
     def _prior_tm(self, z_prev: torch.Tensor, sample: bool = True) -> torch.Tensor:
         o = self.prior(z_prev)
@@ -144,8 +182,9 @@ class RWAE(nn.Module):
         return mu + (F.softplus(s) + SIGMA_FLOOR) * torch.randn_like(mu)
 
     def forward_tm(self, x_tm: torch.Tensor, sample: bool | None = None,
-                   prior_eps_generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
-        """Full pass on a time-major batch ``x_tm (T, N, D)``.
+                   prior_eps_generator: torch.Generator | None = None,
+                   agents: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """Full pass on a time-major batch ``x_tm (T, N, D)`` (agents ``(N,)``: agent models).
 
         Returns ``z, z_prior (T, N, D_z)``, ``x_hat (T, N, D)`` and
         ``logits (T, N, K)`` (MTL). ``sample`` defaults to ``self.training``;
@@ -154,14 +193,14 @@ class RWAE(nn.Module):
         """
         if sample is None:
             sample = self.training
-        z = self._encode_tm(x_tm, sample)
+        z = self._encode_tm(x_tm, sample, agents)
         z_prev = self._shift(z)
         o = self.prior(z_prev)
         mu_p, s_p = o.split(self.latent_dim, dim=-1)
         eps_p = torch.randn(mu_p.shape, dtype=mu_p.dtype, device=mu_p.device,
                             generator=prior_eps_generator)
         z_prior = mu_p + (F.softplus(s_p) + SIGMA_FLOOR) * eps_p
-        x_hat, logits = self._decode_tm(z, z_prev)
+        x_hat, logits = self._decode_tm(z, z_prev, agents)
         out = {"z": z, "z_prior": z_prior, "x_hat": x_hat}
         if logits is not None:
             out["logits"] = logits
@@ -171,14 +210,20 @@ class RWAE(nn.Module):
                         targets_tm: torch.Tensor | None = None,
                         class_weights: torch.Tensor | None = None,
                         sample: bool | None = None,
-                        prior_eps_generator: torch.Generator | None = None):
+                        prior_eps_generator: torch.Generator | None = None,
+                        agents: torch.Tensor | None = None):
         """Masked eq. 3.2 (eq. 2.1 without a head) on a time-major batch.
 
         x_tm ``(T, N, D)``, mask_tm ``(T, N)`` bool, targets_tm ``(T, N)``
-        int64 (MTL). Returns (terms dict of scalar tensors, forward outputs).
+        int64 (MTL), agents ``(N,)`` (agent models: the reconstruction runs
+        over each sequence's own agent's DOFs). Returns (terms dict of
+        scalar tensors, forward outputs).
         """
-        out = self.forward_tm(x_tm, sample, prior_eps_generator)
-        recon = compute_recon_per_frame(x_tm, out["x_hat"], self.recon)
+        out = self.forward_tm(x_tm, sample, prior_eps_generator, agents)
+        if self.agent_dofs is None:
+            recon = compute_recon_per_frame(x_tm, out["x_hat"], self.recon)
+        else:
+            recon = compute_agent_recon_per_frame(x_tm, out["x_hat"], agents, self.agent_dofs, self.recon)
         mmd = compute_mmd_per_step(out["z"], out["z_prior"], mask_tm,
                                    scale_by_dim=self.mmd_scale_by_dim, fused=self.fused_mmd,
                                    compiled=self.compile_kernels and self.fused_mmd)
@@ -190,52 +235,74 @@ class RWAE(nn.Module):
         return combine_losses(mask_tm, recon, mmd, self.lam, cel), out
 
     # ------------------------------------------------------------ numpy API
-    def _as_batch(self, x) -> tuple[torch.Tensor, bool]:
-        return to_time_major(x, self.n_dofs, "x", next(self.parameters()).device)
+    def agent_width(self, agent: int | None) -> int:
+        """DOFs of ``agent``'s frames: D (shared layers: any agent), else ``agent_dofs[agent]``."""
+        if self.agent_dofs is None:
+            return self.n_dofs
+        if agent is None or not 0 <= int(agent) < len(self.agent_dofs):
+            raise ValueError(f"this RWAE has agent-specific layers (agent_dofs={list(self.agent_dofs)}): "
+                             f"pass agent=0 (observed) or agent=1 (controlled); got agent={agent!r}")
+        return self.agent_dofs[int(agent)]
 
-    def encode(self, x) -> np.ndarray:
+    def _agent_ids(self, agent: int | None, n_seq: int, device) -> torch.Tensor | None:
+        if self.agent_dofs is None:
+            return None
+        return torch.full((n_seq,), int(agent), dtype=torch.int64, device=device)
+
+    def _as_batch(self, x, agent: int | None = None):
+        """x of ``agent`` -> (time-major ``(T, N, D)`` padded to D_max, single, agent ids or None)."""
+        dev = next(self.parameters()).device
+        x_tm, single = to_time_major(x, self.agent_width(agent), "x", dev)
+        return pad_dofs(x_tm, self.n_dofs), single, self._agent_ids(agent, x_tm.shape[1], dev)
+
+    def encode(self, x, agent: int | None = None) -> np.ndarray:
         """Deterministic encoding (mu path, no dropout).
 
-        x: ``(n_steps, D)`` or ``(n_seq, n_steps, D)``. Returns z with the
-        same leading shape and last dim D_z, float64.
+        x: ``(n_steps, D_a)`` or ``(n_seq, n_steps, D_a)`` frames of ``agent``
+        (0 observed, 1 controlled; needed with agent-specific layers, ignored
+        without: then D_a = D). Returns z with the same leading shape and last
+        dim D_z, float64.
         """
-        x_tm, single = self._as_batch(x)
+        x_tm, single, agents = self._as_batch(x, agent)
         with torch.inference_mode(), _eval_mode(self):
-            z = self._encode_tm(x_tm, sample=False).transpose(0, 1)
+            z = self._encode_tm(x_tm, False, agents).transpose(0, 1)
         z = z.double().cpu().numpy()
         return z[0] if single else z
 
-    def predict_proba(self, x) -> np.ndarray:
-        """Per-frame class probabilities (MTL): ``(..., n_steps, K)`` float64."""
+    def predict_proba(self, x, agent: int | None = None) -> np.ndarray:
+        """Per-frame class probabilities (MTL) of ``agent``'s frames: ``(..., n_steps, K)`` float64."""
         if self.head is None:
             raise ValueError("predict_proba needs an MTL RWAE (n_classes > 0)")
-        x_tm, single = self._as_batch(x)
+        x_tm, single, agents = self._as_batch(x, agent)
         with torch.inference_mode(), _eval_mode(self):
-            z = self._encode_tm(x_tm, sample=False)
+            z = self._encode_tm(x_tm, False, agents)
             p = torch.softmax(self.head(z), dim=-1).transpose(0, 1)
         p = p.double().cpu().numpy()
         return p[0] if single else p
 
-    def reconstruct(self, x) -> np.ndarray:
-        """Deterministic reconstruction ``x_hat`` of x, same shape as x, float64."""
-        x_tm, single = self._as_batch(x)
+    def reconstruct(self, x, agent: int | None = None) -> np.ndarray:
+        """Deterministic reconstruction ``x_hat`` of ``agent``'s x, same shape as x, float64."""
+        x_tm, single, agents = self._as_batch(x, agent)
         with torch.inference_mode(), _eval_mode(self):
-            z = self._encode_tm(x_tm, sample=False)
-            x_hat, _ = self._decode_tm(z, self._shift(z))
-        x_hat = x_hat.transpose(0, 1).double().cpu().numpy()
+            z = self._encode_tm(x_tm, False, agents)
+            x_hat, _ = self._decode_tm(z, self._shift(z), agents)
+        x_hat = x_hat[..., :self.agent_width(agent)].transpose(0, 1).double().cpu().numpy()
         return x_hat[0] if single else x_hat
 
-    def decode_sequence(self, z) -> np.ndarray:
+    def decode_sequence(self, z, agent: int | None = None) -> np.ndarray:
         """Decode latent trajectories from ``[z_t, z_{t-1}]`` pairs (z_{-1} = 0).
 
         z: ``(n_steps, D_z)`` or ``(n_seq, n_steps, D_z)``. For MTL the
         decoder gets the head's own probabilities ``CL(z_t)``. Returns
-        ``(..., n_steps, D)`` float64.
+        ``(..., n_steps, D_a)`` float64: ``agent``'s DOFs (agent-specific
+        layers; shared layers: D).
         """
-        z_tm, single = to_time_major(z, self.latent_dim, "z", next(self.parameters()).device)
+        width = self.agent_width(agent)
+        dev = next(self.parameters()).device
+        z_tm, single = to_time_major(z, self.latent_dim, "z", dev)
         with torch.inference_mode(), _eval_mode(self):
-            x_hat, _ = self._decode_tm(z_tm, self._shift(z_tm))
-        x_hat = x_hat.transpose(0, 1).double().cpu().numpy()
+            x_hat, _ = self._decode_tm(z_tm, self._shift(z_tm), self._agent_ids(agent, z_tm.shape[1], dev))
+        x_hat = x_hat[..., :width].transpose(0, 1).double().cpu().numpy()
         return x_hat[0] if single else x_hat
 
     # ---------------------------------------------------------- online API
@@ -244,20 +311,23 @@ class RWAE(nn.Module):
         dev = next(self.parameters()).device
         return torch.zeros(self.latent_dim, device=dev)
 
-    def step(self, x_t, state: torch.Tensor):
+    def step(self, x_t, state: torch.Tensor, agent: int | None = None):
         """One online step (deterministic: mu path, eval-mode numerics).
 
-        x_t: ``(D,)`` frame; state: z_{t-1} ``(D_z,)`` from
-        :meth:`initial_state` or the previous call (never modified).
-        Returns ``(z_t (D_z,) float64, probs (K,) float64 or None, new_state)``.
-        Equal to the t-th row of :meth:`encode` / :meth:`predict_proba`.
+        x_t: ``(D_a,)`` frame of ``agent`` (see :meth:`encode`); state:
+        z_{t-1} ``(D_z,)`` from :meth:`initial_state` or the previous call
+        (never modified). Returns ``(z_t (D_z,) float64, probs (K,) float64
+        or None, new_state)``. Equal to the t-th row of :meth:`encode` /
+        :meth:`predict_proba`.
         """
+        width = self.agent_width(agent)
         x = torch.as_tensor(np.asarray(x_t, dtype=np.float32), device=state.device)
-        if x.shape != (self.n_dofs,):
-            raise ValueError(f"x_t must be ({self.n_dofs},); got {tuple(x.shape)}")
+        if x.shape != (width,):
+            raise ValueError(f"x_t must be ({width},); got {tuple(x.shape)}")
+        enc_x = self.enc_x if self.agent_dofs is None else self.enc_x[int(agent)]
         with torch.inference_mode():
             # Same ops as the loop body of EncoderRecurrence (eval: no dropout, eps = 0).
-            h = torch.addmm(self.enc_x(x.unsqueeze(0)), state.unsqueeze(0), self.enc_z.weight.t())
+            h = torch.addmm(enc_x(x.unsqueeze(0)), state.unsqueeze(0), self.enc_z.weight.t())
             h = torch.tanh(h)
             o = torch.addmm(self.enc_out.bias, h, self.enc_out.weight.t())
             z = o[0, :self.latent_dim].clone()
@@ -268,6 +338,17 @@ class RWAE(nn.Module):
                 probs = torch.softmax(self.head(z), dim=-1).double().cpu().numpy()
                 self.head.train(was)
         return z.double().cpu().numpy(), probs, z
+
+
+def _check_agent_dofs(agent_dofs, n_dofs: int) -> tuple[int, ...] | None:
+    """None, or per-agent DOFs (each >= 1, at least two agents) whose maximum is ``n_dofs``."""
+    if agent_dofs is None:
+        return None
+    dofs = tuple(int(d) for d in agent_dofs)
+    if len(dofs) < 2 or min(dofs) < 1 or max(dofs) != n_dofs:
+        raise ValueError(f"agent_dofs must list >= 2 positive DOF counts with maximum n_dofs={n_dofs}; "
+                         f"got {list(agent_dofs)}")
+    return dofs
 
 
 class _eval_mode:

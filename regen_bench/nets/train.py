@@ -19,6 +19,7 @@ import torch
 import torch.nn as nn
 from tqdm.auto import tqdm
 
+from .agents import check_agent_set, compute_agent_recon_mse
 from .classifier import Classifier
 from .data import DeviceSet, SequenceSet, check_targets, check_weights
 from .rwae import RWAE
@@ -48,7 +49,9 @@ EVAL_CHUNK = 40
 # ------------------------------------------------------------------- config
 @dataclass(frozen=True)
 class NetParams:
-    """The Table A.1 knobs (D_z, lambda, alpha, p_dropout) plus the MLP/LSTM width."""
+    """The Table A.1 knobs (D_z, lambda, alpha, p_dropout) plus the MLP/LSTM width and the RWAE's
+    options (``agent_dofs``: None = one input/output layer for both agents, or per-agent DOFs
+    ``(D_o, D_c)`` for agent-specific layers, see :mod:`regen_bench.nets.agents`)."""
 
     latent_dim: int = 16
     lam: float = 1.0
@@ -57,6 +60,7 @@ class NetParams:
     hidden: int = 64
     mmd_scale_by_dim: bool = True
     recon: str = "sum"
+    agent_dofs: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -145,7 +149,7 @@ def _evaluate(model: nn.Module, ds: DeviceSet, weights, seed: int = 0,
             idx = np.arange(start, min(ds.n, start + chunk))
             xb, mb, yb = ds.batch(idx)
             terms, out = model.compute_loss_tm(xb, mb, yb, weights, sample=False,
-                                               prior_eps_generator=gen)
+                                               prior_eps_generator=gen, **_agents_kw(model, ds, idx))
             nv = float(mb.sum())
             n_frames += nv
             for k, v in terms.items():
@@ -182,8 +186,9 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
         acc = None
         n_frames = 0.0
         for start in range(0, tr.n, cfg.batch_size):
-            xb, mb, yb = tr.batch(perm[start:start + cfg.batch_size])
-            terms, _ = model.compute_loss_tm(xb, mb, yb, weights)
+            idx = perm[start:start + cfg.batch_size]
+            xb, mb, yb = tr.batch(idx)
+            terms, _ = model.compute_loss_tm(xb, mb, yb, weights, **_agents_kw(model, tr, idx))
             loss = terms["loss"]
             if not bool(torch.isfinite(loss)):
                 status, reason = "failed", (f"non-finite training loss ({float(loss.detach())}) at "
@@ -238,6 +243,12 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
                        best_val_loss=float(best_loss), history=history, seconds=seconds)
 
 
+def _agents_kw(model: nn.Module, ds: DeviceSet, idx) -> dict:
+    """``{"agents": ids}`` for an RWAE on a set with agent ids (agent-specific layers read them), else ``{}``."""
+    agents = ds.agents_of(idx) if isinstance(model, RWAE) else None
+    return {} if agents is None else {"agents": agents}
+
+
 def _adam_kwargs(dev: torch.device) -> dict:
     # The fused kernel is one call per step instead of ~10 small ops per
     # parameter (bench: see regen_bench.bench.train); numerically Adam.
@@ -282,12 +293,14 @@ def train_rwae(train: SequenceSet, val: SequenceSet | None, params: NetParams = 
     if n_classes:
         check_targets(train, n_classes, "train")
         check_targets(val, n_classes, "val")
+    check_agent_set(params.agent_dofs, train, "train")
+    check_agent_set(params.agent_dofs, val, "val")
     dev = resolve_device(cfg.device)
     weights = check_weights(class_weights, n_classes, dev) if n_classes else None
     with _fork_rng(dev):
         torch.manual_seed(cfg.seed)
         model = RWAE(train.n_dofs, params.latent_dim, params.hidden, n_classes, params.dropout,
-                     params.lam, params.mmd_scale_by_dim, params.recon).to(dev)
+                     params.lam, params.mmd_scale_by_dim, params.recon, params.agent_dofs).to(dev)
         return _fit(model, train, val, params.lr, cfg, dev, weights, n_classes > 0,
                     "mtl_rwae" if n_classes else "rwae")
 
@@ -332,10 +345,15 @@ def evaluate_rwae(model: RWAE, data: SequenceSet, class_weights=None,
     dev = next(model.parameters()).device
     if model.n_classes:
         check_targets(data, model.n_classes, "data")
+    check_agent_set(model.agent_dofs, data, "data")
     weights = check_weights(class_weights, model.n_classes, dev) if model.n_classes else None
     ev = _evaluate(model, DeviceSet(data, dev, model.n_classes > 0), weights, chunk=batch_size)
-    per_dof = float(model.n_dofs) if model.recon == "sum" else 1.0
-    return {"loss": ev["loss"], "recon": ev["recon"], "recon_mse": ev["recon"] / per_dof,
+    if model.agent_dofs is None:
+        per_dof = float(model.n_dofs) if model.recon == "sum" else 1.0
+        recon_mse = ev["recon"] / per_dof
+    else:
+        recon_mse = compute_agent_recon_mse(model, data)
+    return {"loss": ev["loss"], "recon": ev["recon"], "recon_mse": recon_mse,
             "mmd": ev["mmd"], "cel": ev["cel"],
             "accuracy": ev["accuracy"]}
 

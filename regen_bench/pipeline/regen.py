@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from regen_bench.nets.agents import CONTROLLED, OBSERVED
 from regen_bench.pipeline.artifacts import load_library
 from regen_bench.pipeline.gating import GateConfig, GateDecision, decide_gate
 from regen_bench.pipeline.library import PrimitiveLibrary
@@ -71,16 +72,22 @@ class Perception:
 
 
 class _LatentPerception(Perception):
-    """BIPs on an RWAE's latent space: ``self.encoder`` encodes poses and decodes BIP outputs."""
+    """BIPs on an RWAE's latent space: ``self.encoder`` encodes poses and decodes BIP outputs.
+
+    The observed agent's frames go through the RWAE as agent ``OBSERVED``, the controlled
+    agent's poses and BIP outputs as agent ``CONTROLLED`` (an RWAE with agent-specific input
+    and output layers decodes them to the controlled agent's own DOFs; a shared one ignores it).
+    """
 
     latent = True
     encoder = None
 
     def decode(self, rep_t, rep_prev):
-        return self.encoder.decode_sequence(np.stack([rep_prev, rep_t]))[-1].astype(np.float64)
+        z = np.stack([rep_prev, rep_t])
+        return self.encoder.decode_sequence(z, agent=CONTROLLED)[-1].astype(np.float64)
 
     def represent_controlled(self, x):
-        z, _, _ = self.encoder.step(x, self.encoder.initial_state())
+        z, _, _ = self.encoder.step(x, self.encoder.initial_state(), agent=CONTROLLED)
         return np.asarray(z, dtype=np.float64)
 
 
@@ -95,11 +102,12 @@ class MtlPerception(_LatentPerception):
         self._state = self.net.initial_state()
 
     def step(self, x):
-        z, probs, self._state = self.net.step(x, self._state)
+        z, probs, self._state = self.net.step(x, self._state, agent=OBSERVED)
         return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
 
     def run(self, x):
-        return self.net.encode(x).astype(np.float64), self.net.predict_proba(x).astype(np.float64)
+        return (self.net.encode(x, agent=OBSERVED).astype(np.float64),
+                self.net.predict_proba(x, agent=OBSERVED).astype(np.float64))
 
 
 class SeparatePerception(_LatentPerception):
@@ -115,12 +123,13 @@ class SeparatePerception(_LatentPerception):
         self._cs = self.classifier.initial_state()
 
     def step(self, x):
-        z, _, self._zs = self.rwae.step(x, self._zs)
+        z, _, self._zs = self.rwae.step(x, self._zs, agent=OBSERVED)
         _, probs, self._cs = self.classifier.step(x, self._cs)
         return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
 
     def run(self, x):
-        return self.rwae.encode(x).astype(np.float64), self.classifier.predict_proba(x).astype(np.float64)
+        return (self.rwae.encode(x, agent=OBSERVED).astype(np.float64),
+                self.classifier.predict_proba(x).astype(np.float64))
 
 
 class RawPerception(Perception):
