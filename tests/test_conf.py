@@ -152,6 +152,9 @@ def test_thesis_settings_are_defaults_and_variants_one_override_away():
     assert (mean.recon, mean.imq_scale) == ("mean", "dim")
     with pytest.raises(ValueError, match="model.recon"):
         spec_from_config(_strip_hydra(_compose(["model.recon=median"])))
+    # RWAE: shared input/output layers where the agents' DOFs agree (thesis 3.2.2); model.agent_layers=always
+    assert spec.extra["config"]["model"]["agent_layers"] == "auto"
+    assert _strip_hydra(_compose(["model.agent_layers=always"])).model.agent_layers == "always"
     # learning rate: uniform by default, log-uniform as tuning=log_lr
     assert _strip_hydra(_compose(["tuning=log_lr"])).tuning.space.lr.log is True
     # the classifier's trials carry only what it reads
