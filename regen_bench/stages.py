@@ -97,14 +97,13 @@ def sequences_for(prep, idx, both_agents: bool):
     controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
     Returns (list of ``(T_i, D_a)``, list of ``(T_i,)``, list of agent ids).
     """
-    pairs = [(prep.observed[i], prep.targets[i], 0) for i in idx] if not both_agents else \
-        [p for i in idx for p in ((prep.observed[i], prep.targets[i], 0), (prep.controlled[i], prep.targets[i], 1))]
-    return [p[0] for p in pairs], [p[1] for p in pairs], [p[2] for p in pairs]
+    agents = (0, 1) if both_agents else (0,)  # per recording: observed, then controlled
+    xs = [(prep.observed, prep.controlled)[a][i] for i in idx for a in agents]
+    return xs, [prep.targets[i] for i in idx for _ in agents], [a for _ in idx for a in agents]
 
 
 def model_agent_dofs(spec: CellSpec, prep) -> tuple[int, int] | None:
-    """``model.agent_layers`` (auto | always | never) on the prepared data: the RWAE's per-agent
-    DOFs (observed, controlled) for agent-specific layers, None for the shared ones (and for CL)."""
+    """``model.agent_layers`` on the prepared data: RWAE per-agent DOFs (D_o, D_c), or None (shared; CL)."""
     from regen_bench.nets.agents import resolve_agent_dofs
     if spec.model_kind not in ("mtl_rwae", "rwae_cl"):
         return None

@@ -266,10 +266,18 @@ def test_all_nine_cells_run_on_the_human_robot_set(tmp_path):
     assert set(cells) == {f"{m}-{s}" for m in ("mtl_rwae", "rwae_cl", "cl") for s in ("seg", "segw", "noseg")}
     for name, d in cells.items():
         assert json.loads((d / "status.json").read_text())["status"] == "done", name
-    # the latent configurations decode to the robot's 7 joint angles
+    # the latent configurations decode to the robot's 7 joint angles, also from a saved pipeline
     ex = np.load(cells["rwae_cl-noseg"] / "examples.npz")
-    generated = [ex[k] for k in ex.files if "generated" in k or "pred" in k]
+    generated = [ex[k] for k in ex.files if k.startswith("generated")]
     assert generated and all(g.shape[-1] == 7 for g in generated)
+    from regen_bench.pipeline import ReGenPipeline
+
+    for model, seg in (("rwae_cl", "noseg"), ("mtl_rwae", "seg")):
+        job = next((tmp_path / "sweeps").glob(f"*/multirun/model={model},segmentation={seg}"))
+        pipe = ReGenPipeline.from_run(job)
+        assert pipe.perception.encoder.agent_dofs == (9, 7)
+        outs = [pipe.step(x) for x in ex["observed_0"][:12]]
+        assert all(o.controlled.shape == (7,) and np.isfinite(o.controlled).all() for o in outs)
 
 
 @pytest.mark.slow
