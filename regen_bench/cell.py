@@ -88,7 +88,7 @@ def open_cell_storage(spec: CellSpec):
         return open_storage(spec.storage, root / "journal.log")
 
 
-def _check_shared_encoder(spec: CellSpec, prep) -> None:
+def _check_agent_layers(spec: CellSpec, prep) -> None:
     """``model.agent_layers`` on this data (ValueError: ``never`` with unequal DOFs); logs the choice."""
     try:
         agent_dofs = model_agent_dofs(spec, prep)
@@ -163,7 +163,7 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
 
     t_start = time.perf_counter()
     ds, prep, data_key = load_prepared(spec)
-    _check_shared_encoder(spec, prep)
+    _check_agent_layers(spec, prep)
     cache = StageCache(Path(spec.sweeps) / "cache", enabled=spec.cache)
     storage = open_cell_storage(spec)
     stages = [{"stage": "prep", "key": prep.fingerprint, "reused": False, "seconds": 0.0}]

@@ -10,6 +10,11 @@ member's own batch sits in ``[:T_j, j, :N_j]`` and the rest is padding
 (masked out of every loss term). Classifier members
 (:func:`compute_classifier_losses`) run the solo ops member by member.
 
+Agent-specific members (``agent_dofs``, :mod:`~regen_bench.nets.agents`)
+stack their per-agent layers ``enc_x.<a>`` / ``dec_out.<a>`` like any other
+parameter; an ``(M, N)`` agent id per sequence picks each sequence's layers
+and the DOFs its reconstruction error runs over.
+
 Latent sizes: members with ``D_z < D_max`` are padded with exactly inert
 units. Their weights in and out are zero (:func:`pad_params`), their
 encoder and prior noise is zero, so the padded z and prior samples are 0;
