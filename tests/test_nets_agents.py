@@ -249,6 +249,23 @@ def test_always_gives_two_distinct_layers_with_equal_dofs():
     assert not np.allclose(m.decode_sequence(z, agent=0), m.decode_sequence(z, agent=1))
 
 
+def test_the_pipeline_feeds_each_agent_through_its_own_layers():
+    """Observed frames as agent 0; the robot's pose and the BIP's latent predictions as agent 1."""
+    from regen_bench.pipeline import MtlPerception
+
+    torch.manual_seed(1)
+    net = RWAE(4, 2, 6, 3, agent_dofs=(4, 4))
+    perception = MtlPerception(net)
+    x = np.linspace(-1, 1, 20).reshape(5, 4)
+    z, probs = perception.run(x)
+    np.testing.assert_allclose(z, net.encode(x, agent=0))
+    np.testing.assert_allclose(probs, net.predict_proba(x, agent=0))
+    assert not np.allclose(z, net.encode(x, agent=1))
+    assert np.allclose(perception.step(x[0])[0], z[0], atol=1e-6)
+    np.testing.assert_allclose(perception.represent_controlled(x[0]), net.encode(x[:1], agent=1)[0], atol=1e-6)
+    np.testing.assert_allclose(perception.decode(z[1], z[0]), net.decode_sequence(z[:2], agent=1)[-1])
+
+
 # ------------------------------------------------------- (d) the human-robot set
 def _run(tmp, *args):
     env = dict(os.environ, OMP_NUM_THREADS="1")
