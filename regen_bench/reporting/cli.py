@@ -29,15 +29,16 @@ from typing import Sequence
 import pandas as pd
 
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
+from regen_bench.reporting.findings_table import findings_table
 from regen_bench.reporting.index import Artifact, write_index
 from regen_bench.reporting.mlflow_export import DEFAULT_TRACKING_URI, export_records
 from regen_bench.reporting.outdir import OutDirError, claim_out_dir, default_out_dir, remove_stale_files
+from regen_bench.reporting.provenance import revision_statement
 from regen_bench.tracking.records import RecordError
 
 __all__ = ["main", "build_report"]
 
 log = logging.getLogger("regen_bench.reporting")
-
 
 
 def _segmentation_note(results, data: str) -> str:
@@ -214,7 +215,8 @@ def _collect_config_jobs(report: _Report, example_jobs, gif_jobs, several: bool,
 def _summary_lines(results: Results) -> list[str]:
     n_done = int((results.records["status"] == "done").sum())
     n_failed = int((results.records["status"] != "done").sum())
-    return [f"{len(results.records)} cells ({n_done} done, {n_failed} failed) from "
+    return [revision_statement(results.records),
+            f"{len(results.records)} cells ({n_done} done, {n_failed} failed) from "
             f"{results.records['sweep'].nunique()} sweep(s): "
             + ", ".join(sorted(results.records["sweep"].astype(str).unique())),
             "data set(s): " + ", ".join(results.datasets),
@@ -257,6 +259,8 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
             for data in results.datasets:
                 confusion_rows.extend(_add_dataset_sections(report, results, summary, thesis, data, several))
         _add_confusion_data(report, confusion_rows)
+        report.add_table(findings_table(summary, results.records, revision=revision_statement(results.records)),
+                         "Findings")
         _collect_config_jobs(report, example_jobs, gif_jobs, several, progress)
     finally:
         if pool is not None:
@@ -314,7 +318,7 @@ def _table_order(path: Path) -> int:
 
 def _sorted_sections(artifacts: list[Artifact]) -> list[Artifact]:
     seen = list(dict.fromkeys(a.section for a in artifacts))
-    kinds = ("Tables", "Figures", "Example", "Animation")
+    kinds = ("Findings", "Tables", "Figures", "Example", "Animation")
     sections = sorted(seen, key=lambda s: (next((i for i, k in enumerate(kinds) if s.startswith(k)),
                                                 len(kinds)), seen.index(s)))
     return [a for s in sections for a in artifacts if a.section == s]

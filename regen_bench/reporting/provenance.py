@@ -7,14 +7,19 @@ import pandas as pd
 from regen_bench.reporting.collect import model_label, segmentation_label
 from regen_bench.reporting.tablebase import Table, status_text, table_suffix
 
-__all__ = ["basis_table", "revision_note", "git_revisions"]
+__all__ = ["basis_table", "revision_note", "revision_statement", "git_revisions"]
 
 
-def git_revisions(records: pd.DataFrame, data: str) -> dict[str, list[str]]:
-    """Per sweep of ``data``, the sorted git revisions its records were produced at."""
+def git_revisions(records: pd.DataFrame, data: str | None = None) -> dict[str, list[str]]:
+    """Per sweep of ``data`` (every data set when None), the sorted git revisions of its records.
+
+    A record without ``environment.git_revision`` (or without record.json) counts as "unknown".
+    """
     out: dict[str, set] = {}
-    for _, rec in records[records["data"].astype(str) == str(data)].iterrows():
-        env = (rec["record"] or {}).get("environment") or {}
+    rows = records if data is None else records[records["data"].astype(str) == str(data)]
+    for _, rec in rows.iterrows():
+        record = rec["record"] if "record" in rows and isinstance(rec["record"], dict) else {}
+        env = record.get("environment") or {}
         rev = env.get("git_revision")
         out.setdefault(str(rec["sweep"]), set()).add(str(rev) if rev else "unknown")
     return {s: sorted(v) for s, v in sorted(out.items())}
@@ -28,6 +33,18 @@ def revision_note(records: pd.DataFrame, data: str) -> str:
     parts = "; ".join(f"{s}: {', '.join(v[:8] for v in revs)}" for s, revs in mixed.items())
     return (f" WARNING: records of one run come from more than one git revision ({parts}); "
             "their numbers may not be comparable.")
+
+
+def revision_statement(records: pd.DataFrame) -> str:
+    """One sentence naming the single git revision of every record, or a WARNING listing each
+    sweep's revisions when there are several or an unknown one (a record without its revision)."""
+    revisions = git_revisions(records)
+    every = sorted({r for revs in revisions.values() for r in revs})
+    if len(every) == 1 and every[0] != "unknown":
+        return f"All records of this report come from git revision {every[0]}."
+    parts = "; ".join(f"{s}: {', '.join(r[:8] for r in revs)}" for s, revs in revisions.items())
+    return (f"WARNING: the records do not all come from one known git revision ({parts}); "
+            "numbers of different revisions may not be comparable.")
 
 
 def basis_table(results, configs: pd.DataFrame, *, data: str | None = None,

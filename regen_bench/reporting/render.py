@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from regen_bench.reporting.tablebase import DECIMALS, Table
+from regen_bench.reporting.tablebase import Table
 from regen_bench.tracking.records import atomic_write_text
 
 __all__ = ["to_markdown", "to_latex", "to_html", "write_text", "write_table", "tex_escape"]
@@ -103,7 +103,7 @@ def write_text(path: str | Path, text: str) -> Path:
 def write_table(table: Table, out_dir: str | Path) -> list[Path]:
     """Write ``<name>.csv``, ``.md`` and ``.tex`` (deterministic bytes); return the paths."""
     out_dir = Path(out_dir)
-    csv = table.data.to_csv(index=False, lineterminator="\n", float_format=f"%.{DECIMALS}f")
+    csv = table.data.to_csv(index=False, lineterminator="\n", float_format=table.float_format)
     return [write_text(out_dir / f"{table.name}.csv", csv),
             write_text(out_dir / f"{table.name}.md", to_markdown(table)),
             write_text(out_dir / f"{table.name}.tex", to_latex(table))]

@@ -71,6 +71,7 @@ class Table:
     groups: list[tuple[str, int]] | None = None
     spans: dict[int, int] = field(default_factory=dict)
     align: list[str] | None = None  # per display column "left"/"right"; default: labels left
+    float_format: str = f"%.{DECIMALS}f"  # numbers of the CSV frame
 
     def alignment(self) -> list[str]:
         n = len(self.text.columns)

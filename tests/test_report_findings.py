@@ -1,0 +1,233 @@
+"""The findings table: verdicts by the stated rule, its arithmetic, variants, revisions, references."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from regen_bench.reporting.cli import build_report
+from regen_bench.reporting.collect import load_results
+from regen_bench.reporting.findings import VERDICTS, combined_std, decide, findings_frame, run_settings
+from regen_bench.reporting.findings_table import findings_table
+from regen_bench.reporting.provenance import git_revisions, revision_statement
+from regen_bench.reporting.tablebase import summarise_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "results" / "reference"
+MODELS, SEGS = ("mtl_rwae", "rwae_cl", "cl"), ("seg", "segw", "noseg")
+REV = "a" * 40
+
+#: a thesis-like grid (Tables 4.3/4.4 pattern): every finding 1-5 and both baselines hold
+THESIS_LIKE = {
+    ("cl", "seg", "bip_mse"): 1.0, ("cl", "segw", "bip_mse"): 1.1, ("cl", "noseg", "bip_mse"): 2.0,
+    ("rwae_cl", "seg", "bip_mse"): 1.5, ("rwae_cl", "segw", "bip_mse"): 1.6, ("rwae_cl", "noseg", "bip_mse"): 2.5,
+    ("rwae_cl", "*", "bip_time_mean_s"): 1e-4, ("cl", "*", "bip_time_mean_s"): 4e-4,
+    ("mtl_rwae", "*", "mse"): 0.7, ("rwae_cl", "*", "mse"): 0.55, ("cl", "*", "mse"): math.nan,
+    ("mtl_rwae", "noseg", "accuracy"): 0.97, ("rwae_cl", "noseg", "accuracy"): 0.75,
+    ("cl", "noseg", "accuracy"): 0.75, ("*", "*", "accuracy"): 0.8,
+}
+
+
+def _base(spec: dict, model: str, seg: str, metric: str, default: float) -> float:
+    for key in ((model, seg, metric), (model, "*", metric), ("*", seg, metric), ("*", "*", metric)):
+        if key in spec:
+            return spec[key]
+    return default
+
+
+def _record(model, seg, *, profile="quick", filter="ekf", library="per_class", anchor=False, rev=REV):
+    return {"axes": {"model": model, "segmentation": seg, "filter": filter, "library": library},
+            "config": {"profile": {"name": profile}, "bip": {"filter": filter, "library": library,
+                                                             "anchor": anchor}},
+            "environment": {"git_revision": rev} if rev else {}}
+
+
+def make_run(rng, *, spec=THESIS_LIKE, seeds=(0, 1, 2), noise=0.01, data="synthetic", variant="",
+             sweep="s", configs=None, baselines=True, **setting):
+    """Tidy ``(records, metrics)`` frames of one run, as :func:`load_results` gives them.
+
+    Every value is its ``spec`` base times (1 + noise * N(0, 1)) per seed; baselines (hold 3.0,
+    linear accuracy 0.5) are written once (seed 0), as the baselines stage does.
+    """
+    records, rows = [], []
+    for model, seg in configs or [(m, s) for m in MODELS for s in SEGS]:
+        cell = f"{sweep}/{model}-{seg}"
+        records.append({"cell_id": cell, "sweep": sweep, "data": data, "variant": variant, "model": model,
+                        "segmentation": seg, "status": "done", "record": _record(model, seg, **setting)})
+        tag = {"cell_id": cell, "sweep": sweep, "data": data, "variant": variant, "model": model,
+               "segmentation": seg}
+        for seed in seeds:
+            for table, cls, metric, default in (("4.3", "nn", "accuracy", 0.6), ("4.3", "nn", "mse", 0.5),
+                                                ("4.4", "optimal", "bip_mse", 1.0), ("4.4", "nn", "bip_mse", 1.2),
+                                                ("4.4", "optimal", "bip_time_mean_s", 2e-4),
+                                                ("4.4", "optimal", "bip_dofs", 24 if model != "cl" else 90)):
+                value = _base(spec, model, seg, metric, default)
+                if metric != "bip_dofs":
+                    value *= 1.0 + noise * rng.standard_normal()
+                rows.append({**tag, "seed": seed, "table": table, "classification": cls, "metric": metric,
+                             "value": value})
+        if baselines:
+            rows.append({**tag, "seed": 0, "table": "4.4", "classification": "nn", "metric": "hold_mse", "value": 3.0})
+            rows.append({**tag, "seed": 0, "table": "4.3", "classification": "linear", "metric": "accuracy",
+                         "value": 0.5})
+    return pd.DataFrame(records), pd.DataFrame(rows)
+
+
+def _findings(*runs):
+    records = pd.concat([r for r, _ in runs], ignore_index=True)
+    metrics = pd.concat([m for _, m in runs], ignore_index=True)
+    return findings_frame(summarise_metrics(metrics), records), records, metrics
+
+
+def _verdicts(frame, finding):
+    return frame.loc[frame["finding"] == finding, "verdict"].tolist()
+
+
+def test_a_thesis_like_grid_makes_every_finding_hold():
+    frame, _, _ = _findings(make_run(np.random.default_rng(0)))
+    counts = frame["finding"].value_counts().to_dict()
+    assert counts == {"1": 2, "2": 3, "3": 3, "4": 1, "5": 3, "B1": 9, "B2": 9}
+    assert set(frame["verdict"]) == {"holds"}, frame[["finding", "verdict"]]
+    four = frame[frame["finding"] == "4"].iloc[0]  # rwae_cl and cl tie: the first in thesis order
+    assert (four["a_model"], four["b_model"], four["b_segmentation"]) == ("mtl_rwae", "rwae_cl", "noseg")
+    two = frame[frame["finding"] == "2"]
+    assert two["a_dofs"].tolist() == [24] * 3 and two["b_dofs"].tolist() == [90] * 3
+
+
+@pytest.mark.parametrize("seg_mse, noise, seeds, verdict", [
+    (1.0, 0.01, (0, 1, 2), "holds"),            # Seg far below No Seg (2.0)
+    (3.0, 0.01, (0, 1, 2), "contradicted"),     # far above
+    (2.0, 0.01, (0, 1, 2), "inconclusive"),     # equal up to the noise
+    (1.0, 0.01, (0,), "inconclusive (single run)"),
+])
+def test_each_verdict_of_finding_1(seg_mse, noise, seeds, verdict):
+    spec = {**THESIS_LIKE, ("cl", "seg", "bip_mse"): seg_mse, ("cl", "segw", "bip_mse"): seg_mse}
+    frame, _, _ = _findings(make_run(np.random.default_rng(1), spec=spec, noise=noise, seeds=seeds))
+    assert _verdicts(frame, "1") == [verdict, verdict]
+
+
+def test_difference_and_combined_std_match_hand_computation():
+    records, _ = make_run(np.random.default_rng(2), configs=[("cl", "seg"), ("cl", "noseg")], seeds=(0,))
+    cells = dict(zip(records["segmentation"], records["cell_id"]))
+    values = {"seg": [1.0, 1.2, 1.7], "noseg": [2.0, 2.5]}  # A: mean 1.3, s^2 0.13; B: mean 2.25, s^2 0.125
+    metrics = pd.DataFrame([{"cell_id": cells[seg], "sweep": "s", "data": "synthetic", "variant": "",
+                             "model": "cl", "segmentation": seg, "seed": i, "table": "4.4",
+                             "classification": "optimal", "metric": "bip_mse", "value": v}
+                            for seg, vs in values.items() for i, v in enumerate(vs)])
+    row = findings_frame(summarise_metrics(metrics), records).set_index("finding").loc["1"]
+    assert (row["a_n"], row["b_n"]) == (3, 2)
+    assert row["a_mean"] == pytest.approx(1.3) and row["b_mean"] == pytest.approx(2.25)
+    assert row["a_std"] == pytest.approx(math.sqrt(0.13)) and row["b_std"] == pytest.approx(math.sqrt(0.125))
+    assert row["difference"] == pytest.approx(-0.95)
+    assert row["combined_std"] == pytest.approx(math.sqrt(0.13 / 3 + 0.125 / 2))  # 0.32532
+    assert row["verdict"] == "holds"  # |-0.95| > 2 x 0.32532, the predicted sign (A < B)
+
+
+def test_decide_and_combined_std_at_the_edges():
+    assert combined_std(0.3, 3, math.nan, 1, constant_b=True) == pytest.approx(0.3 / math.sqrt(3))
+    assert math.isnan(combined_std(0.3, 3, math.nan, 1))
+    assert decide(-1.0, 0.5, 3, 3, -1) == "inconclusive"  # |d| = 2 SE exactly: not beyond it
+    assert decide(-1.0, 0.49, 3, 3, -1) == "holds" and decide(-1.0, 0.49, 3, 3, +1) == "contradicted"
+    assert decide(0.0, 0.0, 3, 3, -1) == "inconclusive"
+    assert decide(0.5, math.nan, 1, 3, -1) == "inconclusive (single run)"
+    assert decide(math.nan, math.nan, 0, 3, -1) == "not measured"
+
+
+def test_a_baseline_counts_as_a_constant():
+    frame, _, _ = _findings(make_run(np.random.default_rng(3), noise=0.05))
+    b1 = frame[frame["finding"] == "B1"].iloc[0]
+    assert b1["b_n"] == 1 and b1["b_std"] == 0.0 and b1["b_mean"] == 3.0
+    assert b1["combined_std"] == pytest.approx(b1["a_std"] / math.sqrt(3))
+    single, _, _ = _findings(make_run(np.random.default_rng(3), seeds=(0,)))
+    assert set(_verdicts(single, "B1")) == {"inconclusive (single run)"}
+
+
+def test_missing_metrics_and_failed_cells_are_not_measured():
+    records, metrics = make_run(np.random.default_rng(4), baselines=False)
+    records.loc[(records["model"] == "cl") & (records["segmentation"] == "noseg"), "status"] = "failed"
+    frame, _, _ = _findings((records, metrics))
+    assert set(_verdicts(frame, "B1")) == {"not measured"} and set(_verdicts(frame, "B2")) == {"not measured"}
+    one = frame[frame["finding"] == "1"]
+    assert set(one["verdict"]) == {"not measured"} and one["b_failed"].all()
+    text = findings_table(summarise_metrics(metrics), records).text
+    assert set(text.loc[text["Finding"].str.startswith("1."), "B: mean ± std (n)"]) == {"failed"}
+
+
+def test_finding_6_appears_only_where_both_variants_exist():
+    rng = np.random.default_rng(5)
+    default = make_run(rng, variant="s", sweep="s")
+    frame, records, metrics = _findings(default)
+    assert not frame["finding"].str.startswith("6").any()
+    caption = findings_table(summarise_metrics(metrics), records).caption
+    assert "No rows here for finding(s) 6a, 6b" in caption
+    worse = {**{k: v for k, v in THESIS_LIKE.items() if k[2] != "bip_mse"}, ("*", "*", "bip_mse"): 5.0}
+    enkf = make_run(rng, spec=worse, variant="filter=enkf", sweep="s-enkf", filter="enkf",
+                    configs=[(m, s) for m in ("rwae_cl", "cl") for s in SEGS])
+    single = make_run(rng, spec=worse, variant="library=single", sweep="s-single", library="single",
+                      configs=[("rwae_cl", "noseg"), ("cl", "noseg")])
+    other_profile = make_run(rng, variant="filter=enkf thesis", sweep="t-enkf", filter="enkf", profile="thesis")
+    frame, records, _ = _findings(default, enkf, single, other_profile)
+    six_a, six_b = frame[frame["finding"] == "6a"], frame[frame["finding"] == "6b"]
+    assert list(zip(six_a["a_model"], six_a["a_variant"], six_a["b_variant"])) == [
+        ("rwae_cl", "s", "library=single"), ("cl", "s", "library=single")]
+    assert set(six_a["verdict"]) == {"holds"}  # gated (A) < single (B)
+    assert len(six_b) == 6 and set(six_b["b_variant"]) == {"s"} and set(six_b["a_variant"]) == {"filter=enkf"}
+    assert set(six_b["verdict"]) == {"contradicted"}  # the EnKF cells are worse here
+    settings = run_settings(records).set_index("variant")
+    assert settings.loc["library=single", "library"] == "single" and settings.loc["filter=enkf", "filter"] == "enkf"
+    assert not (frame["run"] == "library=single").any()  # findings 1-5 are about the gated library
+
+
+def test_revision_statement_one_mixed_and_unknown():
+    rng = np.random.default_rng(6)
+    a, _ = make_run(rng, sweep="a", configs=[("cl", "seg")])
+    assert revision_statement(a) == f"All records of this report come from git revision {REV}."
+    b, _ = make_run(rng, sweep="b", configs=[("cl", "seg"), ("cl", "noseg")], rev="b" * 40)
+    mixed = revision_statement(pd.concat([a, b], ignore_index=True))
+    assert mixed.startswith("WARNING") and "a: aaaaaaaa" in mixed and "b: bbbbbbbb" in mixed
+    c, _ = make_run(rng, sweep="c", configs=[("cl", "seg")], rev="")
+    unknown = revision_statement(pd.concat([a, c], ignore_index=True))
+    assert unknown.startswith("WARNING") and "c: unknown" in unknown
+    assert git_revisions(pd.concat([a, c], ignore_index=True)) == {"a": [REV], "c": ["unknown"]}
+
+
+def test_committed_references_render_a_findings_table():
+    results = load_results(REFERENCE)
+    table = findings_table(summarise_metrics(results.metrics), results.records,
+                           revision=revision_statement(results.records))
+    frame = table.data
+    for sweep in ("synthetic-smoke", "synthetic-quick"):
+        mine = frame[frame["run"] == sweep]
+        assert set(mine["finding"]) == {"1", "2", "3", "4", "5", "B1", "B2"}, sweep
+        assert mine["a_n"].gt(0).all() and mine["b_n"].gt(0).all(), sweep  # their records have every row
+    assert set(frame["verdict"]) <= set(VERDICTS) and len(table.text) == len(frame)
+    revisions = {r for revs in git_revisions(results.records).values() for r in revs}
+    if len(revisions) == 1:
+        assert f"git revision {revisions.pop()}" in table.caption
+    else:
+        assert "WARNING" in table.caption and all(s in table.caption for s in results.records["sweep"].unique())
+
+
+def test_report_states_the_revision_and_warns_on_a_mixed_one(tmp_path):
+    src = REFERENCE / "synthetic-smoke"
+    shutil.copytree(src, tmp_path / "res" / "synthetic-smoke")
+    build_report([tmp_path / "res"], tmp_path / "one", figures=False)
+    rev = json.loads((src / "cl-seg" / "record.json").read_text())["environment"]["git_revision"]
+    index = (tmp_path / "one" / "index.md").read_text()
+    assert f"All records of this report come from git revision {rev}." in index
+    assert "## Findings" in index and (tmp_path / "one" / "tables" / "findings.csv").exists()
+    path = tmp_path / "res" / "synthetic-smoke" / "cl-seg" / "record.json"
+    record = json.loads(path.read_text())
+    record["environment"]["git_revision"] = "f" * 40
+    path.write_text(json.dumps(record))
+    build_report([tmp_path / "res"], tmp_path / "two", figures=False)
+    for text in ((tmp_path / "two" / "index.md").read_text(),
+                 (tmp_path / "two" / "tables" / "findings.md").read_text()):
+        assert "WARNING: the records do not all come from one known git revision" in text
+        assert f"synthetic-smoke: {rev[:8]}, ffffffff" in text or f"synthetic-smoke: ffffffff, {rev[:8]}" in text
