@@ -70,7 +70,7 @@ FINDINGS: dict[str, tuple[str, str]] = {
 }
 VERDICTS = ("holds", "contradicted", "inconclusive", "inconclusive (single run)", "not measured")
 VERDICT_RULE = (
-    "Verdict: with d = mean_A − mean_B and SE = sqrt(s_A²/n_A + s_B²/n_B) (s sample std, n seeds), "
+    "Verdict: with d = mean_A − mean_B and SE = sqrt(s_A^2/n_A + s_B^2/n_B) (s sample std, n seeds), "
     "|d| > 2 SE decides: 'holds' when d has the sign the finding predicts, 'contradicted' when it has "
     "the other; otherwise 'inconclusive'; 'inconclusive (single run)' when A or B has fewer than two "
     "seeds; a baseline (hold still, linear) is recorded once per data set and setting and counts as a "

@@ -18,7 +18,8 @@ __all__ = ["to_markdown", "to_latex", "to_html", "write_text", "write_table", "t
 
 _TEX_ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                 "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
-                "^": r"\textasciicircum{}"}
+                "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}",
+                "|": r"\textbar{}"}  # < > | print as other glyphs in the default OT1 text font
 _TEX_UNICODE = {"±": r"$\pm$", "λ": r"$\lambda$", "α": r"$\alpha$", "−": "$-$", "Δ": r"$\Delta$"}
 
 
