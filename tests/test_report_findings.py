@@ -122,6 +122,7 @@ def test_difference_and_combined_std_match_hand_computation():
                             for seg, vs in values.items() for i, v in enumerate(vs)])
     row = findings_frame(summarise_metrics(metrics), records).set_index("finding").loc["1"]
     assert (row["a_n"], row["b_n"]) == (3, 2)
+    assert (row["a_cells"], row["b_cells"]) == ("s/cl-seg", "s/cl-noseg")
     assert row["a_mean"] == pytest.approx(1.3) and row["b_mean"] == pytest.approx(2.25)
     assert row["a_std"] == pytest.approx(math.sqrt(0.13)) and row["b_std"] == pytest.approx(math.sqrt(0.125))
     assert row["difference"] == pytest.approx(-0.95)

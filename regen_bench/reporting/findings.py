@@ -287,9 +287,12 @@ def _value(lookup: dict, data: str, q: Quantity, done: dict) -> dict:
 def findings_frame(summary: pd.DataFrame, records: pd.DataFrame) -> pd.DataFrame:
     """One tidy row per comparison (see module doc): ``finding, data, run, profile, filter, library,
     anchored, {a,b}_{model,segmentation,variant,baseline,table,classification,metric,mean,std,n,
-    dofs,failed}, difference, combined_std, expected, verdict``."""
+    failed,dofs,cells}, difference, combined_std, expected, verdict`` (``cells``: the cell ids the
+    quantity pools, space-separated)."""
     lookup = lookup_summary(summary)
     _, done = _configs_of(records)
+    cells = {tuple(str(k) for k in key): " ".join(sorted(g["cell_id"].astype(str)))
+             for key, g in records.groupby(config_key_columns, sort=False)}
     rows = []
     for run, c in comparisons(summary, records):
         row = {"finding": c.finding, "data": run["data"], "run": run["run"], "profile": run["profile"],
@@ -302,6 +305,7 @@ def findings_frame(summary: pd.DataFrame, records: pd.DataFrame) -> pd.DataFrame
                                                                "table", "classification", "metric")})
             row.update({f"{side}_{k}": val for k, val in v.items()})
             row[f"{side}_dofs"] = dofs[0] if dofs and dofs[2] else math.nan
+            row[f"{side}_cells"] = cells.get((str(run["data"]), q.variant, q.model, q.segmentation), "")
         diff = row["a_mean"] - row["b_mean"] if row["a_n"] and row["b_n"] else math.nan
         se = combined_std(row["a_std"], row["a_n"], row["b_std"], row["b_n"],
                           constant_a=bool(c.a.baseline), constant_b=bool(c.b.baseline)) \
