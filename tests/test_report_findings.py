@@ -232,3 +232,34 @@ def test_report_states_the_revision_and_warns_on_a_mixed_one(tmp_path):
                  (tmp_path / "two" / "tables" / "findings.md").read_text()):
         assert "WARNING: the records do not all come from one known git revision" in text
         assert f"synthetic-smoke: {rev[:8]}, ffffffff" in text or f"synthetic-smoke: ffffffff, {rev[:8]}" in text
+
+
+def _as_variant(root: Path, sweep: str, cells: list[str], **bip) -> None:
+    """A copy of the smoke reference's ``cells`` as sweep ``sweep`` run with the BIP options ``bip``."""
+    for cell in cells:
+        shutil.copytree(REFERENCE / "synthetic-smoke" / cell, root / sweep / cell)
+        for name in ("record.json", "status.json"):
+            path = root / sweep / cell / name
+            record = json.loads(path.read_text())
+            record["sweep"] = sweep
+            record["axes"].update(bip)
+            if "config" in record:
+                record["config"]["bip"].update(bip)
+            path.write_text(json.dumps(record))
+
+
+def test_variant_sweeps_of_real_records_pair_with_the_default_run(tmp_path):
+    root = tmp_path / "res"
+    shutil.copytree(REFERENCE / "synthetic-smoke", root / "synthetic-smoke")
+    _as_variant(root, "synthetic-smoke-enkf", ["cl-seg", "cl-noseg"], filter="enkf")
+    _as_variant(root, "synthetic-smoke-single", ["cl-noseg", "rwae_cl-noseg"], filter="enkf", library="single")
+    results = load_results(root)
+    frame = findings_frame(summarise_metrics(results.metrics), results.records)
+    six_b = frame[frame["finding"] == "6b"]
+    assert list(zip(six_b["a_variant"], six_b["b_variant"], six_b["a_segmentation"])) == [
+        ("filter=enkf", "", "seg"), ("filter=enkf", "", "noseg")]
+    assert six_b["difference"].tolist() == [0.0, 0.0]  # copies of the same records
+    assert set(six_b["verdict"]) == {"inconclusive (single run)"}
+    six_a = frame[frame["finding"] == "6a"]  # single (enkf) pairs with the gated run of its filter
+    assert list(zip(six_a["a_variant"], six_a["b_variant"], six_a["a_model"])) == [
+        ("filter=enkf", "filter=enkf library=single", "cl")]
