@@ -11,14 +11,15 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from regen_bench.reporting.tablebase import DECIMALS, Table
+from regen_bench.reporting.tablebase import Table
 from regen_bench.tracking.records import atomic_write_text
 
 __all__ = ["to_markdown", "to_latex", "to_html", "write_text", "write_table", "tex_escape"]
 
 _TEX_ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                 "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
-                "^": r"\textasciicircum{}"}
+                "^": r"\textasciicircum{}", "<": r"\textless{}", ">": r"\textgreater{}",
+                "|": r"\textbar{}"}  # < > | print as other glyphs in the default OT1 text font
 _TEX_UNICODE = {"±": r"$\pm$", "λ": r"$\lambda$", "α": r"$\alpha$", "−": "$-$", "Δ": r"$\Delta$"}
 
 
@@ -103,7 +104,7 @@ def write_text(path: str | Path, text: str) -> Path:
 def write_table(table: Table, out_dir: str | Path) -> list[Path]:
     """Write ``<name>.csv``, ``.md`` and ``.tex`` (deterministic bytes); return the paths."""
     out_dir = Path(out_dir)
-    csv = table.data.to_csv(index=False, lineterminator="\n", float_format=f"%.{DECIMALS}f")
+    csv = table.data.to_csv(index=False, lineterminator="\n", float_format=table.float_format)
     return [write_text(out_dir / f"{table.name}.csv", csv),
             write_text(out_dir / f"{table.name}.md", to_markdown(table)),
             write_text(out_dir / f"{table.name}.tex", to_latex(table))]
