@@ -263,3 +263,23 @@ def test_variant_sweeps_of_real_records_pair_with_the_default_run(tmp_path):
     six_a = frame[frame["finding"] == "6a"]  # single (enkf) pairs with the gated run of its filter
     assert list(zip(six_a["a_variant"], six_a["b_variant"], six_a["a_model"])) == [
         ("filter=enkf", "filter=enkf library=single", "cl")]
+
+
+def test_an_anchored_sweep_is_a_variant_of_its_own(tmp_path):
+    """bip=anchored sweeps of a grid are labelled by their setting, not by their sweep name, and
+    pair only with anchored runs (finding 6 compares like with like)."""
+    root = tmp_path / "res"
+    shutil.copytree(REFERENCE / "synthetic-smoke", root / "synthetic-smoke")
+    cells = sorted(p.name for p in (REFERENCE / "synthetic-smoke").iterdir() if (p / "status.json").is_file())
+    _as_variant(root, "synthetic-smoke-anchored", cells, anchor=True)
+    _as_variant(root, "synthetic-smoke-enkf", ["cl-noseg"], filter="enkf")
+    results = load_results(root)
+    variants = results.records.groupby("sweep")["variant"].agg(lambda v: set(v))
+    assert variants.to_dict() == {"synthetic-smoke": {""}, "synthetic-smoke-anchored": {"bip=anchored"},
+                                  "synthetic-smoke-enkf": {"filter=enkf"}}
+    frame = findings_frame(summarise_metrics(results.metrics), results.records)
+    runs = frame.groupby("run")["anchored"].agg(lambda v: set(v)).to_dict()
+    assert runs["bip=anchored"] == {"anchored"} and runs["synthetic-smoke"] == {"unanchored"}
+    six_b = frame[frame["finding"] == "6b"]  # the unanchored EnKF cell pairs with the unanchored EKF run only
+    assert list(zip(six_b["a_variant"], six_b["b_variant"])) == [("filter=enkf", "")]
+    assert len(frame[(frame["run"] == "bip=anchored") & (frame["finding"] == "1")]) == 2

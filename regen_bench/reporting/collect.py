@@ -8,9 +8,10 @@ folder, prefixed by that folder's name when several are read) and the
 configuration it belongs to (``data``, ``variant``, ``model``,
 ``segmentation``).
 
-``variant`` is empty unless two cells of the same (data, model,
-segmentation) report overlapping seeds (two sweeps of the same grid); then
-it is the sweep name, so both stay visible. Cells of the same configuration
+``variant`` names a non-thesis BIP setting (``bip=anchored``, ``filter=enkf``,
+``library=single``) and is otherwise empty, unless two cells of the same (data,
+variant, model, segmentation) report overlapping seeds (two sweeps of the same
+grid); then the sweep name is added, so both stay visible. Cells of the same configuration
 with disjoint seeds are pooled, so several one-seed sweeps give mean +- std.
 """
 
@@ -351,10 +352,13 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
 
 
 def _bip_variant(record: dict) -> str:
-    """``"filter=enkf"``, ``"library=single"``... from a record's axes; "" for the thesis BIP setting."""
+    """``"bip=anchored"``, ``"filter=enkf"``, ``"library=single"``... from a record's axes and its
+    BIP config (``bip.anchor``); "" for the thesis BIP setting (unanchored EKF, gated library)."""
     axes = record.get("axes") or {}
-    parts = [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
-             if axes.get(k) not in (None, default)]
+    bip = (record.get("config") or {}).get("bip")
+    parts = ["bip=anchored"] if isinstance(bip, dict) and bip.get("anchor") else []
+    parts += [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
+              if axes.get(k) not in (None, default)]
     return " ".join(parts)
 
 
