@@ -14,7 +14,7 @@ import pytest
 from regen_bench.reporting.cli import build_report
 from regen_bench.reporting.collect import load_results
 from regen_bench.reporting.findings import VERDICTS, combined_std, decide, findings_frame, run_settings
-from regen_bench.reporting.findings_table import findings_table
+from regen_bench.reporting.findings_table import findings_summary_table, findings_table, findings_tables
 from regen_bench.reporting.provenance import git_revisions, revision_statement
 from regen_bench.reporting.tablebase import summarise_metrics
 
@@ -283,3 +283,27 @@ def test_an_anchored_sweep_is_a_variant_of_its_own(tmp_path):
     six_b = frame[frame["finding"] == "6b"]  # the unanchored EnKF cell pairs with the unanchored EKF run only
     assert list(zip(six_b["a_variant"], six_b["b_variant"])) == [("filter=enkf", "")]
     assert len(frame[(frame["run"] == "bip=anchored") & (frame["finding"] == "1")]) == 2
+
+
+def test_the_summary_tallies_each_runs_verdicts_per_finding():
+    rng = np.random.default_rng(5)
+    default = make_run(rng, variant="s", sweep="s")
+    worse = {**{k: v for k, v in THESIS_LIKE.items() if k[2] != "bip_mse"}, ("*", "*", "bip_mse"): 5.0}
+    enkf = make_run(rng, spec=worse, variant="filter=enkf", sweep="s-enkf", filter="enkf",
+                    configs=[(m, s) for m in ("rwae_cl", "cl") for s in SEGS])
+    frame, records, metrics = _findings(default, enkf)
+    table = findings_summary_table(frame)
+    text = table.text.set_index("Run")
+    assert list(text.index) == ["s", "filter=enkf"]
+    for (run, finding), group in frame.groupby(["run", "finding"]):
+        cell = text.loc[run, next(c for c in text.columns if c.startswith(f"{finding}. "))]
+        counts = group["verdict"].value_counts()
+        assert sum(int(part.split(" ", 1)[0]) for part in cell.split(", ")) == len(group), (run, finding)
+        for verdict, n in counts.items():  # every verdict's count appears in the cell
+            word = "single run" if verdict == "inconclusive (single run)" else verdict
+            assert f"{n} {word}" in cell, (run, finding, cell)
+    assert text.loc["filter=enkf", "6a. Gated library beats single eBIP"] == "-"  # no single-library run
+    assert text.loc["s", "6b. EnKF beats EKF"] == "-"  # 6b rows belong to the EnKF run
+    assert table.data["count"].sum() == len(frame)
+    both = findings_tables(summarise_metrics(metrics), records, revision="rev sentence.")
+    assert [t.name for t in both] == ["findings", "findings_summary"] and both[1].caption.endswith("rev sentence.")

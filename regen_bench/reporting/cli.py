@@ -29,7 +29,7 @@ from typing import Sequence
 import pandas as pd
 
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
-from regen_bench.reporting.findings_table import findings_table
+from regen_bench.reporting.findings_table import findings_tables
 from regen_bench.reporting.index import Artifact, write_index
 from regen_bench.reporting.mlflow_export import DEFAULT_TRACKING_URI, export_records
 from regen_bench.reporting.outdir import OutDirError, claim_out_dir, default_out_dir, remove_stale_files
@@ -259,8 +259,8 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
             for data in results.datasets:
                 confusion_rows.extend(_add_dataset_sections(report, results, summary, thesis, data, several))
         _add_confusion_data(report, confusion_rows)
-        report.add_table(findings_table(summary, results.records, revision=revision_statement(results.records)),
-                         "Findings")
+        for table in findings_tables(summary, results.records, revision=revision_statement(results.records)):
+            report.add_table(table, "Findings")
         _collect_config_jobs(report, example_jobs, gif_jobs, several, progress)
     finally:
         if pool is not None:

@@ -1,7 +1,8 @@
 """Render the findings frame (:func:`~regen_bench.reporting.findings.findings_frame`) as a report table.
 
 ``report/tables/findings.{md,csv,tex}``: one row per comparison, findings in thesis order, then
-data set and run. The CSV keeps every number of the frame (6 significant digits); the display
+data set and run. ``report/tables/findings_summary.{md,csv,tex}``: one row per run (data set and
+BIP setting), one column per finding, each cell the tally of that finding's verdicts in the run. The CSV keeps every number of the frame (6 significant digits); the display
 shows 4 significant digits, the verdict and, in the caption, the findings, the rule and the git
 revision(s) of the records.
 """
@@ -17,7 +18,7 @@ from regen_bench.reporting.findings import FINDINGS, VERDICT_RULE, findings_fram
 from regen_bench.reporting.render import tex_escape
 from regen_bench.reporting.tablebase import PM, Table
 
-__all__ = ["findings_table", "quantity_label", "format_quantity", "DISPLAY_COLUMNS"]
+__all__ = ["findings_tables", "findings_table", "findings_summary_table", "quantity_label", "format_quantity", "DISPLAY_COLUMNS"]
 
 DISPLAY_COLUMNS = ("Finding", "Data", "Run", "BIP", "A", "A: mean ± std (n)", "B", "B: mean ± std (n)",
                    "A − B", "2 SE", "Verdict")
@@ -103,3 +104,52 @@ def findings_table(summary: pd.DataFrame, records: pd.DataFrame, *, revision: st
                  data=data, text=text, bold=pd.DataFrame(False, index=text.index, columns=text.columns),
                  latex_columns=[tex_escape(c) for c in DISPLAY_COLUMNS], n_label_columns=4,
                  align=["left"] * 8 + ["right", "right", "left"], float_format="%.6g")
+
+
+#: verdict -> its word in the summary's tallies, in the order the tallies list them
+_TALLY_WORDS = {"holds": "holds", "contradicted": "contradicted", "inconclusive": "inconclusive",
+                "inconclusive (single run)": "single run", "not measured": "not measured"}
+
+
+def _tally(verdicts: pd.Series) -> str:
+    """``"2 holds, 1 inconclusive"`` (verdicts in :data:`_TALLY_WORDS` order); ``"-"`` when none."""
+    counts = verdicts.value_counts()
+    return ", ".join(f"{counts[v]} {w}" for v, w in _TALLY_WORDS.items() if v in counts) or "-"
+
+
+def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
+    """Per run (rows: data, run, BIP setting; per data set the unanchored EKF with the gated
+    library first, then anchored, other filters, the single library) the tally of each finding's
+    verdicts (columns).
+
+    ``frame``: :func:`~regen_bench.reporting.findings.findings_frame`. The CSV is long: one row per
+    run, finding and verdict with its count."""
+    findings = list(FINDINGS)
+    headers = ["Data", "Run", "BIP"] + [f"{f}. {FINDINGS[f][0]}" for f in findings]
+    rows, long = [], []
+    if not frame.empty:
+        order = frame.assign(_k=[(r["data"], r["filter"] != "ekf", r["library"] != "per_class",
+                                  r["anchored"] == "anchored", r["run"]) for r in frame.to_dict("records")])
+        order = order.sort_values("_k", kind="stable")  # per data set: the thesis BIP setting first
+        for (data, run), group in order.groupby(["data", "run"], sort=False):
+            first = group.iloc[0].to_dict()
+            rows.append([data, run, _bip_text(first)]
+                        + [_tally(group.loc[group["finding"] == f, "verdict"]) for f in findings])
+            for (finding, verdict), n in group.groupby(["finding", "verdict"], sort=False).size().items():
+                long.append({"data": data, "run": run, "filter": first["filter"], "library": first["library"],
+                             "anchored": first["anchored"], "finding": finding, "verdict": verdict, "count": int(n)})
+    text = pd.DataFrame(rows, columns=headers)
+    data = pd.DataFrame(long, columns=["data", "run", "filter", "library", "anchored", "finding", "verdict", "count"])
+    caption = ("The verdicts of the findings table tallied per run and finding (number of comparisons with "
+               "each verdict; '-': the run has none of that finding's comparisons). Same rule and records as "
+               "report/tables/findings.md. " + revision).strip()
+    return Table(name="findings_summary", title="Findings per run: verdict tallies", caption=caption,
+                 data=data, text=text, bold=pd.DataFrame(False, index=text.index, columns=text.columns),
+                 latex_columns=[tex_escape(c) for c in headers], n_label_columns=3,
+                 align=["left"] * len(headers), float_format="%.6g")
+
+
+def findings_tables(summary: pd.DataFrame, records: pd.DataFrame, *, revision: str = "") -> list[Table]:
+    """The findings table and its per-run summary (:func:`findings_table`, :func:`findings_summary_table`)."""
+    table = findings_table(summary, records, revision=revision)
+    return [table, findings_summary_table(findings_frame(summary, records), revision=revision)]
