@@ -7,13 +7,16 @@ import pandas as pd
 from regen_bench.reporting.collect import model_label, segmentation_label
 from regen_bench.reporting.tablebase import Table, status_text, table_suffix
 
-__all__ = ["basis_table", "revision_note", "revision_statement", "git_revisions"]
+__all__ = ["basis_table", "revision_note", "revision_statement", "git_revisions", "UNCOMMITTED"]
+
+UNCOMMITTED = "+uncommitted"
 
 
 def git_revisions(records: pd.DataFrame, data: str | None = None) -> dict[str, list[str]]:
     """Per sweep of ``data`` (every data set when None), the sorted git revisions of its records.
 
-    A record without ``environment.git_revision`` (or without record.json) counts as "unknown".
+    A record without ``environment.git_revision`` (or without record.json) counts as "unknown"; one
+    computed from uncommitted code (``environment.git_dirty``) as its revision + :data:`UNCOMMITTED`.
     """
     out: dict[str, set] = {}
     rows = records if data is None else records[records["data"].astype(str) == str(data)]
@@ -21,7 +24,8 @@ def git_revisions(records: pd.DataFrame, data: str | None = None) -> dict[str, l
         record = rec["record"] if "record" in rows and isinstance(rec["record"], dict) else {}
         env = record.get("environment") or {}
         rev = env.get("git_revision")
-        out.setdefault(str(rec["sweep"]), set()).add(str(rev) if rev else "unknown")
+        rev = (str(rev) + (UNCOMMITTED if env.get("git_dirty") else "")) if rev else "unknown"
+        out.setdefault(str(rec["sweep"]), set()).add(rev)
     return {s: sorted(v) for s, v in sorted(out.items())}
 
 
@@ -30,7 +34,7 @@ def revision_note(records: pd.DataFrame, data: str) -> str:
     mixed = {s: r for s, r in git_revisions(records, data).items() if len(r) > 1}
     if not mixed:
         return ""
-    parts = "; ".join(f"{s}: {', '.join(v[:8] for v in revs)}" for s, revs in mixed.items())
+    parts = "; ".join(f"{s}: {', '.join(_short(v) for v in revs)}" for s, revs in mixed.items())
     return (f" WARNING: records of one run come from more than one git revision ({parts}); "
             "their numbers may not be comparable.")
 
@@ -40,11 +44,18 @@ def revision_statement(records: pd.DataFrame) -> str:
     sweep's revisions when there are several or an unknown one (a record without its revision)."""
     revisions = git_revisions(records)
     every = sorted({r for revs in revisions.values() for r in revs})
-    if len(every) == 1 and every[0] != "unknown":
+    if len(every) == 1 and every[0] != "unknown" and not every[0].endswith(UNCOMMITTED):
         return f"All records of this report come from git revision {every[0]}."
-    parts = "; ".join(f"{s}: {', '.join(r[:8] for r in revs)}" for s, revs in revisions.items())
+    parts = "; ".join(f"{s}: {', '.join(_short(r) for r in revs)}" for s, revs in revisions.items())
+    dirty = any(r.endswith(UNCOMMITTED) for r in every)
     return (f"WARNING: the records do not all come from one known git revision ({parts}); "
-            "numbers of different revisions may not be comparable.")
+            "numbers of different revisions may not be comparable."
+            + (f" '{UNCOMMITTED}': computed from code (regen_bench/, conf/, pyproject.toml) with uncommitted "
+               "changes against that revision." if dirty else ""))
+
+
+def _short(rev: str) -> str:
+    return rev[:8] + (UNCOMMITTED if rev.endswith(UNCOMMITTED) else "")
 
 
 def basis_table(results, configs: pd.DataFrame, *, data: str | None = None,

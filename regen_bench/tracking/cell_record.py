@@ -19,7 +19,7 @@ import pandas as pd
 
 from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples, write_json
 
-__all__ = ["cell_axes", "capture_environment", "base_record", "write_record", "select_examples",
+__all__ = ["cell_axes", "capture_environment", "git_state", "CODE_PATHS", "base_record", "write_record", "select_examples",
            "zcv_frame"]
 
 _HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]
@@ -29,6 +29,28 @@ def cell_axes(spec) -> dict:
     """The grid axes of a cell: data, segmentation and model names, the BIP filter and library."""
     return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name,
             "filter": str(spec.bip.get("filter", "ekf")), "library": str(spec.bip.get("library", "per_class"))}
+
+
+#: what decides the numbers: uncommitted changes here make a record's git revision not its code
+CODE_PATHS = ("regen_bench", "conf", "pyproject.toml")
+
+
+def git_state(where: Path) -> tuple[str | None, bool | None]:
+    """``(HEAD revision, whether the tracked files of CODE_PATHS differ from it)`` of the checkout
+    holding ``where``; ``(None, None)`` outside git. Untracked and ignored files (results/, sweeps/)
+    do not count."""
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=5, cwd=where)
+    try:
+        rev = git("rev-parse", "HEAD").stdout.strip() or None
+        top = git("rev-parse", "--show-toplevel").stdout.strip()
+        if rev is None or not top:
+            return rev, None
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS],
+                                capture_output=True, text=True, timeout=10, cwd=top)
+        return rev, (bool(status.stdout.strip()) if status.returncode == 0 else None)
+    except (OSError, subprocess.SubprocessError):
+        return None, None
 
 
 def capture_environment() -> dict:
@@ -41,11 +63,7 @@ def capture_environment() -> dict:
             versions[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
             versions[pkg] = None
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent).stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        rev = None
+    rev, dirty = git_state(Path(__file__).resolve().parent)
     gpu = None
     try:
         import torch
@@ -54,7 +72,7 @@ def capture_environment() -> dict:
             gpu = torch.cuda.get_device_name(0)
     except (ImportError, RuntimeError):
         gpu = None
-    return {"versions": versions, "git_revision": rev, "python": sys.version.split()[0],
+    return {"versions": versions, "git_revision": rev, "git_dirty": dirty, "python": sys.version.split()[0],
             "platform": platform.platform(), "cpu": platform.processor() or platform.machine(),
             "cpu_count": os.cpu_count(), "gpu": gpu, "host": socket.gethostname()}
 
