@@ -8,7 +8,7 @@ from sklearn import metrics as skm
 
 from regen_bench.evaluation.evaluate import evaluate_networks
 from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix, cross_entropy,
-                                            macro_f1, normalise_rows, per_class_scores)
+                                            macro_f1, normalise_rows, per_class_scores, rmse_in_units)
 
 # 6 steps, 3 classes: true 0 0 1 1 1 2, predicted 0 1 1 1 0 1
 Y = np.array([0, 0, 1, 1, 1, 2])
@@ -69,3 +69,15 @@ def test_evaluate_networks_uses_these_definitions():
     assert metrics["f1_macro"] == pytest.approx(skm.f1_score(Y, P, average="macro"))
     assert metrics["cel"] == pytest.approx(skm.log_loss(Y, probs))
     assert metrics["mse"] == 0.5 and cm.shape == (3, 3)
+
+
+def test_rmse_is_in_cm_for_positions_and_in_degrees_for_joint_angles():
+    sq = np.array([0.01, 0.03])  # RMSE 0.1414 (m or rad)
+    metres = rmse_in_units(sq, "m", "bip")
+    assert metres == {"bip_rmse_cm": pytest.approx(100 * math.sqrt(0.02))}
+    radians = rmse_in_units(sq, "rad", "hold")
+    assert set(radians) == {"hold_rmse_cm", "hold_rmse_deg"} and math.isnan(radians["hold_rmse_cm"])
+    assert radians["hold_rmse_deg"] == pytest.approx(math.degrees(math.sqrt(0.02)))
+    assert math.isnan(rmse_in_units(np.zeros(0), "m", "bip")["bip_rmse_cm"])
+    with pytest.raises(ValueError, match="controlled unit 'mm'"):
+        rmse_in_units(sq, "mm", "bip")

@@ -283,6 +283,15 @@ def test_all_nine_cells_run_on_the_human_robot_set(tmp_path):
     assert set(cells) == {f"{m}-{s}" for m in ("mtl_rwae", "rwae_cl", "cl") for s in ("seg", "segw", "noseg")}
     for name, d in cells.items():
         assert json.loads((d / "status.json").read_text())["status"] == "done", name
+    # the robot's joint angles: RMSE in degrees (no centimetre figure), for the BIPs and the baselines
+    import pandas as pd
+
+    m = pd.read_csv(cells["cl-noseg"] / "metrics.csv")
+    rmse = m[m["metric"].str.contains("rmse")].set_index(["classification", "metric"])["value"]
+    for mode in ("optimal", "nn"):
+        assert np.isfinite(rmse[(mode, "bip_rmse_deg")]) and rmse[(mode, "bip_rmse_deg")] > 0
+        assert np.isnan(rmse[(mode, "bip_rmse_cm")])
+        assert np.isfinite(rmse[(mode, "hold_rmse_deg")]) and np.isnan(rmse[(mode, "hold_rmse_cm")])
     # the latent configurations decode to the robot's 7 joint angles, also from a saved pipeline
     ex = np.load(cells["rwae_cl-noseg"] / "examples.npz")
     generated = [ex[k] for k in ex.files if k.startswith("generated")]

@@ -160,3 +160,28 @@ def test_the_thesis_comparison_uses_the_thesis_profile_run_or_refuses(tmp_path):
                        & (comparison["segmentation"] == "seg")]
     assert len(times) == 2  # optimal and NN
     assert times["difference"].eq("").all() and (times["ratio"].astype(float) > 0).all()
+
+
+def test_joint_angle_records_show_their_rmse_in_degrees(tmp_path):
+    """A data set whose records carry bip_rmse_deg (a robot's joint angles) gets 'RMSE [deg]' in
+    Table 4.4, with the hold baseline in degrees; other data sets keep 'RMSE [cm]'."""
+    write_fake_sweep(tmp_path / "results", sweep="hr", data="buetepage_hr", models=("cl",),
+                     segmentations=("noseg",), seeds=(0,), failed=False, bench=False)
+    write_fake_sweep(tmp_path / "results", sweep="hh", data="nuisi", models=("cl",),
+                     segmentations=("noseg",), seeds=(0,), failed=False, bench=False)
+    for path in (tmp_path / "results" / "hr").glob("*/metrics.csv"):
+        m = pd.read_csv(path)
+        cm = m["metric"].isin(["bip_rmse_cm", "hold_rmse_cm"])
+        deg = m[cm].assign(metric=m.loc[cm, "metric"].str.replace("_cm", "_deg"), value=12.5)
+        m.loc[cm, "value"] = np.nan
+        pd.concat([m, deg], ignore_index=True).to_csv(path, index=False)
+    results = load_results(tmp_path / "results")
+    summary = T.summarise_metrics(results.metrics)
+    hr = T.table_44(summary, results.configurations("buetepage_hr"), data="buetepage_hr", several=True)
+    hh = T.table_44(summary, results.configurations("nuisi"), data="nuisi", several=True)
+    assert "RMSE [deg]" in " ".join(hr.text.columns) and "RMSE [cm]" not in " ".join(hr.text.columns)
+    assert "RMSE [cm]" in " ".join(hh.text.columns) and "RMSE [deg]" not in " ".join(hh.text.columns)
+    col = next(c for c in hr.text.columns if c.startswith("RMSE [deg]"))
+    labels = hr.text.iloc[:, 0].tolist()
+    hold = labels.index(next(lab for lab in labels if lab.startswith("Hold")))
+    assert hr.text[col].iloc[0] == "12.50000" and hr.text[col].iloc[hold] == "12.50000"

@@ -304,6 +304,8 @@ def test_the_summary_tallies_each_runs_verdicts_per_finding():
             assert f"{n} {word}" in cell, (run, finding, cell)
     assert text.loc["filter=enkf", "6a. Gated library beats single eBIP"] == "-"  # no single-library run
     assert text.loc["s", "6b. EnKF beats EKF"] == "-"  # 6b rows belong to the EnKF run
-    assert table.data["count"].sum() == len(frame)
+    assert len(table.data) == len(table.text)  # the CSV has the page's rows
+    assert int(table.data.filter(regex=r"^(\d|B|6)").to_numpy().sum()) == len(frame)
+    assert table.data.set_index("run").loc["filter=enkf", "6b_contradicted"] == (frame["finding"] == "6b").sum()
     both = findings_tables(summarise_metrics(metrics), records, revision="rev sentence.")
     assert [t.name for t in both] == ["findings", "findings_summary"] and both[1].caption.endswith("rev sentence.")

@@ -132,4 +132,4 @@ def load_buetepage_hr(path=None, allow_pickle: bool = False, interpolate_gaps: i
         recordings=tuple(recs), label_names=INTERACTION_NAMES, fps=float(fps), dof_names=human + robot,
         source="buetepage_hr",
         meta={"path": str(where), "frame_classes": tuple(frame_classes),
-              "frame_class_names": INTERACTION_NAMES + (NOT_ACTIVE,)})
+              "frame_class_names": INTERACTION_NAMES + (NOT_ACTIVE,), "controlled_unit": "rad"})

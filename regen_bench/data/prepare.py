@@ -78,6 +78,7 @@ class PreparedData:
     segment_source: str = ""
     recording_names: tuple = ()
     segmentation: dict | None = None
+    controlled_unit: str = "m"      # raw controlled DOFs: "m" positions, "rad" joint angles
 
     @property
     def n_recordings(self) -> int:
@@ -284,4 +285,5 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
         fps=float(target_fps), setting=setting, dof_names_observed=tuple(names[:d_o]),
         dof_names_controlled=tuple(names[d_o:]), fingerprint=_fingerprint(ds, args, label_file),
         segment_source=source_used, recording_names=tuple(r.name for r in recs), segmentation=quality,
+        controlled_unit=str(work.meta.get("controlled_unit", "m")),
     )

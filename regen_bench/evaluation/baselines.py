@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from regen_bench.evaluation.evaluate import evaluate_networks
+from regen_bench.evaluation.metrics import rmse_in_units
 
 __all__ = ["majority_probs", "causal_features", "fit_linear_classifier", "predict_linear",
            "hold_predictions", "class_mean_trajectories", "oracle_mean_predictions", "squared_errors",
@@ -164,7 +165,8 @@ def compute_baselines(prep) -> dict[str, dict[str, float]]:
     """Every baseline of one prepared dataset (a :class:`~regen_bench.data.PreparedData`).
 
     Returns ``{"majority": {metric: v}, "linear": {...}, "regression": {hold_mse,
-    hold_rmse_cm, mean_mse, mean_rmse_cm}}``; Table 4.3 metrics as
+    hold_rmse_cm, mean_mse, mean_rmse_cm}}`` (joint-angle controlled DOFs: ``*_rmse_deg`` too, the
+    ``*_rmse_cm`` NaN); Table 4.3 metrics as
     :func:`evaluate_networks` computes them for the networks (``mse``: NaN),
     Table 4.4 ones over every test step, normalised units and cm.
     """
@@ -187,8 +189,8 @@ def compute_baselines(prep) -> dict[str, dict[str, float]]:
     inv = prep.norm_controlled.inverse_transform
     out["regression"] = {
         "hold_mse": float(np.mean(squared_errors(hold, truth))),
-        "hold_rmse_cm": float(np.sqrt(np.mean(squared_errors([inv(h) for h in hold], truth_m))) * 100.0),
+        **rmse_in_units(squared_errors([inv(h) for h in hold], truth_m), prep.controlled_unit, "hold"),
         "mean_mse": float(np.mean(squared_errors(mean, truth))),
-        "mean_rmse_cm": float(np.sqrt(np.mean(squared_errors([inv(m) for m in mean], truth_m))) * 100.0),
+        **rmse_in_units(squared_errors([inv(m) for m in mean], truth_m), prep.controlled_unit, "mean"),
     }
     return out

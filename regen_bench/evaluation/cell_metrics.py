@@ -57,7 +57,7 @@ def evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey: str, stages: l
     args = dict(observed=[prep.observed[i] for i in test], controlled=[prep.controlled[i] for i in test],
                 controlled_m=[prep.raw_controlled[i] for i in test],
                 observed_m=[prep.raw_observed[i] for i in test],
-                targets=[prep.targets[i] for i in test], fps=prep.fps)
+                targets=[prep.targets[i] for i in test], fps=prep.fps, controlled_unit=prep.controlled_unit)
     okey = stage_key("optimal", STAGE_VERSIONS["optimal"], {"gate": spec.gate, "level": spec.level},
                      inputs={"library": lkey}, fingerprint=lkey, seed=spec.seed)
     cached = cache.lookup("optimal", okey)

@@ -17,7 +17,7 @@ import numpy as np
 
 from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix,
                                             cross_entropy, macro_f1, normalise_rows, per_class_scores,
-                                            percentiles)
+                                            percentiles, rmse_in_units)
 from regen_bench.pipeline.regen import ReGenPipeline
 
 __all__ = ["InteractionRun", "run_interaction", "evaluate_networks", "evaluate_pipeline",
@@ -112,11 +112,12 @@ def evaluate_networks(probs: Sequence[np.ndarray], targets: Sequence[np.ndarray]
 def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], controlled: Sequence[np.ndarray],
                       controlled_m: Sequence[np.ndarray], observed_m: Sequence[np.ndarray],
                       targets: Sequence[np.ndarray], fps: float, stream: bool = True,
-                      modes: Sequence[str] = ("optimal", "nn")):
+                      modes: Sequence[str] = ("optimal", "nn"), controlled_unit: str = "m"):
     """Table 4.4 metrics under optimal and NN classification.
 
     observed/controlled: per test recording, normalised ``(T_i, D)``;
-    controlled_m/observed_m: the same in metres; targets: ``(T_i,)`` classes.
+    controlled_m/observed_m: the same in raw units (metres; the controlled agent in
+    ``controlled_unit``, "rad" for joint angles: RMSE in degrees); targets: ``(T_i,)`` classes.
     The robot starts holding its own start pose, which in a human-human
     recording is the controlled person's first frame ``controlled[i][0]``: the
     only controlled-agent datum the pipeline reads (the rest serves as the
@@ -152,7 +153,7 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
         bip_p = percentiles(np.concatenate(bip))
         m = {
             "bip_mse": float(np.mean(np.concatenate(sq))),
-            "bip_rmse_cm": float(np.sqrt(np.mean(np.concatenate(sq_m))) * 100.0),
+            **rmse_in_units(np.concatenate(sq_m), controlled_unit, "bip"),
             "bip_mse_inferred": _mean_or_nan(np.concatenate(sq_inf)),
             "coverage": covered / max(n_steps, 1),
             "bip_time_mean_s": bip_p["mean"], "bip_time_p50_s": bip_p["p50"], "bip_time_p99_s": bip_p["p99"],

@@ -5,7 +5,24 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["cross_entropy", "accuracy", "confusion_matrix", "normalise_rows", "per_class_scores",
-           "balanced_accuracy", "macro_f1", "percentiles"]
+           "balanced_accuracy", "macro_f1", "percentiles", "rmse_in_units", "CONTROLLED_UNITS"]
+
+#: unit of the controlled agent's raw DOFs -> (RMSE metric suffix, factor from that unit)
+CONTROLLED_UNITS = {"m": ("cm", 100.0), "rad": ("deg", 180.0 / np.pi)}
+
+
+def rmse_in_units(squared: np.ndarray, unit: str, prefix: str) -> dict[str, float]:
+    """RMSE of raw-unit squared errors ``(n,)`` as ``{prefix}_rmse_cm`` (positions in metres) or,
+    for joint angles (``unit`` "rad"), ``{prefix}_rmse_deg`` with ``{prefix}_rmse_cm`` NaN (a
+    centimetre figure would be meaningless there; the NaN keeps every record's column set)."""
+    if unit not in CONTROLLED_UNITS:
+        raise ValueError(f"controlled unit {unit!r}: expected one of {sorted(CONTROLLED_UNITS)}")
+    suffix, factor = CONTROLLED_UNITS[unit]
+    squared = np.asarray(squared, dtype=np.float64)
+    value = float(np.sqrt(np.mean(squared)) * factor) if squared.size else float("nan")
+    out = {f"{prefix}_rmse_cm": float("nan")}
+    out[f"{prefix}_rmse_{suffix}"] = value
+    return out
 
 
 def cross_entropy(probs: np.ndarray, targets: np.ndarray, eps: float = 1e-12,

@@ -21,8 +21,9 @@ __all__ = ["BASELINE_MODELS", "add_hold_ratio", "baseline_configs"]
 BASELINE_MODELS = {
     "linear": ("4.3", None, "linear"),
     "majority": ("4.3", None, "majority"),
-    "hold": ("4.4", {"bip_mse": "hold_mse", "bip_rmse_cm": "hold_rmse_cm"}, None),
-    "class_mean": ("4.4", {"bip_mse": "mean_mse", "bip_rmse_cm": "mean_rmse_cm"}, None),
+    "hold": ("4.4", {"bip_mse": "hold_mse", "bip_rmse_cm": "hold_rmse_cm", "bip_rmse_deg": "hold_rmse_deg"}, None),
+    "class_mean": ("4.4", {"bip_mse": "mean_mse", "bip_rmse_cm": "mean_rmse_cm", "bip_rmse_deg": "mean_rmse_deg"},
+                   None),
 }
 
 

@@ -45,7 +45,7 @@ _MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "ma
                  "class_mean": "Class mean, oracle timing (baseline)"}
 #: metrics.csv rows of the baselines stage (evaluation/baselines.py)
 BASELINE_CLASSIFICATIONS = ("majority", "linear")
-BASELINE_METRICS = ("hold_mse", "hold_rmse_cm", "mean_mse", "mean_rmse_cm")
+BASELINE_METRICS = ("hold_mse", "hold_rmse_cm", "hold_rmse_deg", "mean_mse", "mean_rmse_cm", "mean_rmse_deg")
 _SEGMENTATION_LABELS = {"seg": "Seg", "segw": "SegW", "noseg": "No Seg"}
 
 #: Columns naming one configuration (one table row).

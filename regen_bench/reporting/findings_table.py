@@ -122,11 +122,13 @@ def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
     library first, then anchored, other filters, the single library) the tally of each finding's
     verdicts (columns).
 
-    ``frame``: :func:`~regen_bench.reporting.findings.findings_frame`. The CSV is long: one row per
-    run, finding and verdict with its count."""
+    ``frame``: :func:`~regen_bench.reporting.findings.findings_frame`. The CSV has the same rows,
+    with one count column per finding and verdict (``<finding>_<verdict>``, e.g. ``1_holds``,
+    ``B1_single_run``)."""
     findings = list(FINDINGS)
     headers = ["Data", "Run", "BIP"] + [f"{f}. {FINDINGS[f][0]}" for f in findings]
-    rows, long = [], []
+    counts = [f"{f}_{w.replace(' ', '_')}" for f in findings for w in _TALLY_WORDS.values()]
+    rows, numbers = [], []
     if not frame.empty:
         order = frame.assign(_k=[(r["data"], r["filter"] != "ekf", r["library"] != "per_class",
                                   r["anchored"] == "anchored", r["run"]) for r in frame.to_dict("records")])
@@ -135,11 +137,14 @@ def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
             first = group.iloc[0].to_dict()
             rows.append([data, run, _bip_text(first)]
                         + [_tally(group.loc[group["finding"] == f, "verdict"]) for f in findings])
-            for (finding, verdict), n in group.groupby(["finding", "verdict"], sort=False).size().items():
-                long.append({"data": data, "run": run, "filter": first["filter"], "library": first["library"],
-                             "anchored": first["anchored"], "finding": finding, "verdict": verdict, "count": int(n)})
+            row = {"data": data, "run": run, "filter": first["filter"], "library": first["library"],
+                   "anchored": first["anchored"]}
+            for f in findings:
+                mine = group.loc[group["finding"] == f, "verdict"]
+                row.update({f"{f}_{w.replace(' ', '_')}": int((mine == v).sum()) for v, w in _TALLY_WORDS.items()})
+            numbers.append(row)
     text = pd.DataFrame(rows, columns=headers)
-    data = pd.DataFrame(long, columns=["data", "run", "filter", "library", "anchored", "finding", "verdict", "count"])
+    data = pd.DataFrame(numbers, columns=["data", "run", "filter", "library", "anchored"] + counts)
     caption = ("The verdicts of the findings table tallied per run and finding (number of comparisons with "
                "each verdict; '-': the run has none of that finding's comparisons). Same rule and records as "
                "report/tables/findings.md. " + revision).strip()

@@ -23,7 +23,7 @@ PM = " ± "
 
 _HIGHER = {"accuracy", "balanced_accuracy", "f1_macro", "coverage", "realtime_margin", "precision",
            "recall", "f1"}
-_LOWER = {"cel", "mse", "bip_mse", "bip_rmse_cm", "bip_mse_over_hold", "bip_mse_inferred"}
+_LOWER = {"cel", "mse", "bip_mse", "bip_rmse_cm", "bip_rmse_deg", "bip_mse_over_hold", "bip_mse_inferred"}
 
 
 def is_lower_better(metric: str) -> bool | None:

@@ -169,11 +169,21 @@ def table_43(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None =
         configs, summary, cols, None)
 
 
+def _table_44_columns(summary: pd.DataFrame, data: str | None) -> tuple[tuple[str, str], ...]:
+    """:data:`TABLE_44_COLUMNS`, with RMSE in degrees where ``data``'s records carry ``bip_rmse_deg``
+    (a joint-angle controlled agent, e.g. the YuMi of buetepage_hr)."""
+    rows = summary if data is None or "data" not in summary else summary[summary["data"].astype(str) == str(data)]
+    if "metric" not in rows or not (rows["metric"] == "bip_rmse_deg").any():
+        return TABLE_44_COLUMNS
+    return tuple(("bip_rmse_deg", "RMSE [deg]") if m == "bip_rmse_cm" else (m, h) for m, h in TABLE_44_COLUMNS)
+
+
 def table_44(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None = None,
              several: bool = False, note: str = "") -> Table:
     """Thesis Table 4.4: BIP conditioning time and MSE, optimal vs NN classification, baselines below."""
-    cols = [("4.4", c, m, h) for c, _ in TABLE_44_CLASSIFICATIONS for m, h in TABLE_44_COLUMNS]
-    groups = [(label, len(TABLE_44_COLUMNS)) for _, label in TABLE_44_CLASSIFICATIONS]
+    shown = _table_44_columns(summary, data)
+    cols = [("4.4", c, m, h) for c, _ in TABLE_44_CLASSIFICATIONS for m, h in shown]
+    groups = [(label, len(shown)) for _, label in TABLE_44_CLASSIFICATIONS]
     where = f" on {data}" if several else ""
     configs, summary = _with_baselines(summary, configs, "4.4")
     return _metric_table(
@@ -182,7 +192,8 @@ def table_44(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None =
         "NN classification: average and p99 conditioning time in seconds, MSE of the controlled "
         "agent (normalised units) over all steps, that MSE over holding the start pose (< 1: "
         "better than doing nothing), the MSE over the steps with an inferred primitive, coverage "
-        "(share of steps with an inferred primitive) and RMSE in cm; mean ± sample std over "
+        "(share of steps with an inferred primitive) and RMSE in cm (in degrees where the controlled "
+        "agent is joint angles); mean ± sample std over "
         "seeds, best per column, group and run in bold. Baselines (not in the thesis), same steps "
         "and units: hold = the robot holds its start pose; class mean = with the true class, the "
         "training demos' mean trajectory at the elapsed fraction of the true segment, an oracle "

@@ -65,7 +65,8 @@ METRIC_COLUMNS = ["cell", "data", "segmentation", "model", "seed", "table",
 #: Network metrics (thesis Table 4.3), classification "nn".
 TABLE_43_METRICS = ("cel", "accuracy", "balanced_accuracy", "f1_macro", "mse")
 
-#: Pipeline metrics (thesis Table 4.4), classification "optimal" and "nn".
+#: Pipeline metrics (thesis Table 4.4), classification "optimal" and "nn"; a joint-angle controlled
+#: agent also has ``bip_rmse_deg`` (its ``bip_rmse_cm`` is NaN).
 TABLE_44_METRICS = ("bip_mse", "bip_rmse_cm", "coverage", "bip_time_mean_s",
                     "bip_time_p50_s", "bip_time_p99_s", "step_time_mean_s",
                     "step_time_p50_s", "step_time_p99_s", "realtime_margin",
