@@ -185,3 +185,20 @@ def test_joint_angle_records_show_their_rmse_in_degrees(tmp_path):
     labels = hr.text.iloc[:, 0].tolist()
     hold = labels.index(next(lab for lab in labels if lab.startswith("Hold")))
     assert hr.text[col].iloc[0] == "12.50000" and hr.text[col].iloc[hold] == "12.50000"
+
+
+def test_the_thesis_comparison_prefers_the_thesis_bip_setting_over_its_variants(tmp_path):
+    import json
+
+    grid = dict(models=("cl",), segmentations=("seg", "noseg"), failed=False, bench=False, seeds=(0,))
+    write_fake_sweep(tmp_path / "r", sweep="d-thesis", profile="thesis", **grid)
+    for name, bip in (("d-thesis-enkf", {"filter": "enkf"}), ("d-thesis-zz", {"anchor": True})):
+        sweep = write_fake_sweep(tmp_path / "r", sweep=name, profile="thesis", seed=2, **grid)
+        for path in sweep.glob("*/record.json"):  # a BIP variant of the same grid
+            record = json.loads(path.read_text())
+            record["axes"].update({k: v for k, v in bip.items() if k != "anchor"})
+            record.setdefault("config", {}).setdefault("bip", {}).update(bip)
+            path.write_text(json.dumps(record))
+    build_report([tmp_path / "r"], tmp_path / "out", figures=False)
+    md = (tmp_path / "out" / "tables" / "thesis_comparison.md").read_text()
+    assert "Run compared: d-thesis (thesis profile)" in md

@@ -49,15 +49,20 @@ def thesis_run_cells(records: pd.DataFrame, data: str) -> tuple[list[str], str]:
     """Cell ids of the thesis-profile run of ``data`` and that run's sweep name.
 
     records: :class:`~regen_bench.reporting.collect.Results` ``records``. With
-    several thesis-profile sweeps, the one with the most finished cells (then
-    the last name) wins. Returns ``([], "")`` when there is none.
+    several thesis-profile sweeps, one with the thesis BIP setting (unanchored
+    EKF, gated library: no ``bip_variant``) wins over the BIP variants, then the
+    one with the most finished cells, then the last name. Returns ``([], "")``
+    when there is none.
     """
     rec = records[(records["data"].astype(str) == str(data))]
     rec = rec[[_profile(r) == THESIS_PROFILE for r in rec["record"]]]
     if rec.empty:
         return [], ""
-    done = rec.assign(_done=(rec["status"] == "done").astype(int)).groupby("sweep")["_done"].sum()
-    sweep = sorted(done.index, key=lambda s: (int(done[s]), str(s)))[-1]
+    variant = rec["bip_variant"].fillna("").astype(str) if "bip_variant" in rec else pd.Series("", index=rec.index)
+    rec = rec.assign(_done=(rec["status"] == "done").astype(int), _thesis=(variant == "").astype(int))
+    done = rec.groupby("sweep")["_done"].sum()
+    thesis = rec.groupby("sweep")["_thesis"].min()
+    sweep = sorted(done.index, key=lambda s: (int(thesis[s]), int(done[s]), str(s)))[-1]
     return sorted(rec.loc[rec["sweep"] == sweep, "cell_id"]), str(sweep)
 
 
