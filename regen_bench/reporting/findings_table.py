@@ -91,9 +91,11 @@ def _caption(frame: pd.DataFrame, revision: str) -> str:
             f"compared configurations.{absent} Verdicts: {tally}. " + revision).strip()
 
 
-def findings_table(summary: pd.DataFrame, records: pd.DataFrame, *, revision: str = "") -> Table:
-    """The findings :class:`Table` of the records (``revision``: the sentence naming their git revision)."""
-    frame = findings_frame(summary, records)
+def findings_table(summary: pd.DataFrame, records: pd.DataFrame, *, revision: str = "",
+                   frame: pd.DataFrame | None = None) -> Table:
+    """The findings :class:`Table` of the records (``revision``: the sentence naming their git revision;
+    ``frame``: their :func:`~regen_bench.reporting.findings.findings_frame` when already computed)."""
+    frame = findings_frame(summary, records) if frame is None else frame
     text = pd.DataFrame(_text_rows(frame), columns=list(DISPLAY_COLUMNS))
     data = frame.copy()
     if not data.empty:
@@ -156,5 +158,6 @@ def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
 
 def findings_tables(summary: pd.DataFrame, records: pd.DataFrame, *, revision: str = "") -> list[Table]:
     """The findings table and its per-run summary (:func:`findings_table`, :func:`findings_summary_table`)."""
-    table = findings_table(summary, records, revision=revision)
-    return [table, findings_summary_table(findings_frame(summary, records), revision=revision)]
+    frame = findings_frame(summary, records)
+    return [findings_table(summary, records, revision=revision, frame=frame),
+            findings_summary_table(frame, revision=revision)]
