@@ -2,7 +2,8 @@
 
 ``report/tables/findings.{md,csv,tex}``: one row per comparison, findings in thesis order, then
 data set and run. ``report/tables/findings_summary.{md,csv,tex}``: one row per run (data set and
-BIP setting), one column per finding, each cell the tally of that finding's verdicts in the run. The CSV keeps every number of the frame (6 significant digits); the display
+BIP setting), one column per finding, each cell the tally of that finding's verdicts in the run.
+The CSV keeps every number of the frame (6 significant digits); the display
 shows 4 significant digits, the verdict and, in the caption, the findings, the rule and the git
 revision(s) of the records.
 """
@@ -18,7 +19,8 @@ from regen_bench.reporting.findings import FINDINGS, VERDICT_RULE, findings_fram
 from regen_bench.reporting.render import tex_escape
 from regen_bench.reporting.tablebase import PM, Table
 
-__all__ = ["findings_tables", "findings_table", "findings_summary_table", "quantity_label", "format_quantity", "DISPLAY_COLUMNS"]
+__all__ = ["findings_tables", "findings_table", "findings_summary_table", "quantity_label", "format_quantity",
+           "DISPLAY_COLUMNS"]
 
 DISPLAY_COLUMNS = ("Finding", "Data", "Run", "BIP", "A", "A: mean ± std (n)", "B", "B: mean ± std (n)",
                    "A − B", "2 SE", "Verdict")
@@ -113,10 +115,10 @@ _TALLY_WORDS = {"holds": "holds", "contradicted": "contradicted", "inconclusive"
                 "inconclusive (single run)": "single run", "not measured": "not measured"}
 
 
-def _tally(verdicts: pd.Series) -> str:
-    """``"2 holds, 1 inconclusive"`` (verdicts in :data:`_TALLY_WORDS` order); ``"-"`` when none."""
-    counts = verdicts.value_counts()
-    return ", ".join(f"{counts[v]} {w}" for v, w in _TALLY_WORDS.items() if v in counts) or "-"
+def _tally(counts: dict[str, int]) -> str:
+    """``"2 holds, 1 inconclusive"`` from ``{verdict: count}`` (in :data:`_TALLY_WORDS` order); ``"-"``
+    when every count is 0."""
+    return ", ".join(f"{counts[v]} {w}" for v, w in _TALLY_WORDS.items() if counts[v]) or "-"
 
 
 def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
@@ -137,13 +139,12 @@ def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
         order = order.sort_values("_k", kind="stable")  # per data set: the thesis BIP setting first
         for (data, run), group in order.groupby(["data", "run"], sort=False):
             first = group.iloc[0].to_dict()
-            rows.append([data, run, _bip_text(first)]
-                        + [_tally(group.loc[group["finding"] == f, "verdict"]) for f in findings])
+            per = {f: {v: int(((group["finding"] == f) & (group["verdict"] == v)).sum()) for v in _TALLY_WORDS}
+                   for f in findings}
+            rows.append([data, run, _bip_text(first)] + [_tally(per[f]) for f in findings])
             row = {"data": data, "run": run, "filter": first["filter"], "library": first["library"],
                    "anchored": first["anchored"]}
-            for f in findings:
-                mine = group.loc[group["finding"] == f, "verdict"]
-                row.update({f"{f}_{w.replace(' ', '_')}": int((mine == v).sum()) for v, w in _TALLY_WORDS.items()})
+            row.update({f"{f}_{w.replace(' ', '_')}": per[f][v] for f in findings for v, w in _TALLY_WORDS.items()})
             numbers.append(row)
     text = pd.DataFrame(rows, columns=headers)
     data = pd.DataFrame(numbers, columns=["data", "run", "filter", "library", "anchored"] + counts)

@@ -40,14 +40,13 @@ def git_state(where: Path) -> tuple[str | None, bool | None]:
     holding ``where``; ``(None, None)`` outside git. Untracked and ignored files (results/, sweeps/)
     do not count."""
     def git(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=5, cwd=where)
+        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10, cwd=where)
     try:
         rev = git("rev-parse", "HEAD").stdout.strip() or None
-        top = git("rev-parse", "--show-toplevel").stdout.strip()
-        if rev is None or not top:
-            return rev, None
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS],
-                                capture_output=True, text=True, timeout=10, cwd=top)
+        if rev is None:
+            return None, None
+        # ":/" pathspecs are relative to the checkout's top, wherever ``where`` lies in it
+        status = git("status", "--porcelain", "--untracked-files=no", "--", *(f":/{p}" for p in CODE_PATHS))
         return rev, (bool(status.stdout.strip()) if status.returncode == 0 else None)
     except (OSError, subprocess.SubprocessError):
         return None, None
