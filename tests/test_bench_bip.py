@@ -8,6 +8,8 @@ import pytest
 from regen_bench.bench import bip as bench_bip
 from regen_bench.bench.__main__ import main as dispatch
 
+from _shared import require_shared
+
 REF = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "intprim"
 ARGS = ["--dofs", "4", "8", "--bases", "8", "--demos", "6", "--steps", "3", "--warmup", "1", "--trials", "1",
         "--threads", "0", "--no-plot", "--json"]
@@ -29,8 +31,8 @@ def test_bench_json(tmp_path, capsys):
     assert "reference" not in out
 
 
-@pytest.mark.skipif(not (REF / "outputs_small.npz").is_file(), reason="reference folder not available")
 def test_bench_reference(tmp_path, capsys):
+    require_shared("reference", "intprim", "outputs_small.npz")
     assert bench_bip.main(ARGS[:2] + ["4"] + ARGS[3:] + ["--impls", "regen", "--out", str(tmp_path),
                                                         "--reference", str(REF)]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -1,6 +1,5 @@
 """EnKF and particle-filter BIPs: numeric cores, wrappers, and the statistical test of the
 reference README (../shared/reference/intprim/ensemble/README.md) per case and filter."""
-import os
 from pathlib import Path
 
 import numpy as np
@@ -8,6 +7,7 @@ import pytest
 
 from regen_bench.bip import EnsembleFilter, ParticleFilter, ekf, ensemble, fit_primitive, make_basis
 from regen_bench.bip import golden_ensemble as ge
+from _shared import skip_or_fail
 
 REF = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "intprim"
 HAVE_REF = (REF / "ensemble" / "ensemble_small.npz").is_file()
@@ -16,9 +16,8 @@ HAVE_REF = (REF / "ensemble" / "ensemble_small.npz").is_file()
 def _require_reference():
     if HAVE_REF:
         return
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"CI=true but the reference folder {REF / 'ensemble'} is missing")
-    pytest.skip("reference folder ../shared/reference/intprim/ensemble not available")
+    skip_or_fail("reference folder ../shared/reference/intprim/ensemble not available",
+                 "provide ../shared/reference/intprim in CI")
 
 
 @pytest.fixture(scope="module")
@@ -126,23 +125,64 @@ def test_prior_samples_in_span_with_the_prior_covariance():
     np.testing.assert_allclose(np.cov(w, rowvar=False), prim.cov, atol=0.05 * np.abs(prim.cov).max())
 
 
+def _track(cls, mode, prim, test, n_members=40, seed=7):
+    """(phases, mean |phase error|, mean |error| of the controlled DOFs) of one filtered demo
+    (the true phase: the elapsed fraction of the demo)."""
+    f = cls(prim, mode=mode, n_members=n_members, init="prior", seed=seed)
+    phases, ctl = [], []
+    for y in test:
+        phases.append(f.step(y[:2]).phase)
+        ctl.append(np.abs(f.predict_current(dofs=[2, 3]) - y[2:]).mean())
+    return phases, float(np.mean(np.abs(np.array(phases) - np.linspace(0, 1, len(test))))), float(np.mean(ctl))
+
+
 @pytest.mark.parametrize("cls", [EnsembleFilter, ParticleFilter])
 @pytest.mark.parametrize("mode", ["robust", "reference"])
-def test_filters_track_a_demo_and_are_seeded(cls, mode):
+def test_filters_track_a_demo_and_are_seeded(cls, mode, monkeypatch):
     prim, demos = _toy_primitive()
     test = demos[3]
-    runs = []
-    for _ in range(2):
-        f = cls(prim, mode=mode, n_members=40, init="prior", seed=7)
-        phases = [f.step(y[:2]).phase for y in test]
-        runs.append((phases, f.predict_current(dofs=[2, 3])))
-    assert runs[0][0] == runs[1][0]  # same seed, same numbers
-    assert 0.0 <= min(runs[0][0]) and max(runs[0][0]) <= 1.0
-    assert runs[0][0][-1] > 0.6     # it localises towards the end of the demonstration
-    err = np.abs(runs[0][1] - test[-1, 2:]).max()
-    assert err < 0.5 * np.abs(test[:, 2:]).max()
-    f = cls(prim, mode=mode, n_members=40, init="prior", seed=8)
-    assert [f.step(y[:2]).phase for y in test] != runs[0][0]
+    phases = _track(cls, mode, prim, test)[0]
+    assert _track(cls, mode, prim, test)[0] == phases  # same seed, same numbers
+    assert 0.0 <= min(phases) and max(phases) <= 1.0
+    assert phases[-1] > 0.6     # it localises towards the end of the demonstration
+    assert _track(cls, mode, prim, test, seed=8)[0] != phases
+    # the update does the work: against the same filter with the update switched off (members
+    # only predicted), over every demo. Measured (tests' seeds): EnKF 40 members, phase error
+    # 0.04x and controlled-DOF error 0.3-0.4x of the filter without update; PF 400 particles,
+    # phase error 0.5-0.6x (a PF localises, but its controlled DOFs are one particle's, no better
+    # than the prior mean on these independent amplitudes)
+    n = 40 if cls is EnsembleFilter else 400
+    on = np.mean([_track(cls, mode, prim, d, n)[1:] for d in demos], axis=0)
+    monkeypatch.setattr(cls, "_update", lambda self, x2, w, hx, y, noise, active: (x2, w))
+    off = np.mean([_track(cls, mode, prim, d, n)[1:] for d in demos], axis=0)
+    if cls is EnsembleFilter:
+        assert on[0] < 0.2 * off[0] and on[1] < 0.6 * off[1], (on, off)
+    else:
+        assert on[0] < 0.75 * off[0], (on, off)
+
+
+def test_robust_enkf_update_is_the_kalman_filter_on_a_linear_gaussian_case():
+    """Linear measurement y = H w + v, v ~ N(0, R), Gaussian prior: with a large ensemble the
+    robust EnKF's analysis mean and covariance are the exact Kalman filter's (within sampling)."""
+    rng = np.random.default_rng(11)
+    e, p, r = 40000, 6, 3
+    a = rng.normal(size=(p + 2, p + 2))
+    prior_cov = a @ a.T / (p + 2) + 0.1 * np.eye(p + 2)
+    prior_mean = rng.normal(size=p + 2)
+    h = np.zeros((r, p + 2))
+    h[:, 2:] = rng.normal(size=(r, p))         # the filter measures the weights, not the phase
+    noise = rng.uniform(0.2, 0.8, r)           # R diagonal (variances)
+    y = h @ prior_mean + rng.normal(size=r)
+    x = rng.multivariate_normal(prior_mean, prior_cov, size=e)
+    filt = type("F", (), {"mode": "robust", "_rng": np.random.default_rng(3)})()
+    x2, w = EnsembleFilter._update(filt, x[:, :2], x[:, 2:], x @ h.T, y, noise, None)
+    post = np.concatenate([x2, w], axis=1)
+    gain = prior_cov @ h.T @ np.linalg.inv(h @ prior_cov @ h.T + np.diag(noise))
+    kf_mean = prior_mean + gain @ (y - h @ prior_mean)
+    kf_cov = (np.eye(p + 2) - gain @ h) @ prior_cov
+    scale = np.sqrt(np.diag(kf_cov))
+    np.testing.assert_allclose(post.mean(axis=0), kf_mean, atol=float(6 * scale.max() / np.sqrt(e)) + 0.01)
+    np.testing.assert_allclose(np.cov(post, rowvar=False), kf_cov, atol=0.04 * float(np.abs(kf_cov).max()))
 
 
 def test_reseed_restarts_the_stream_and_reset_continues_it():

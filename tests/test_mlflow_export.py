@@ -1,7 +1,6 @@
 """MLflow export round trip against a real local SQLite store, read back with MlflowClient."""
 
 import json
-import os
 import shutil
 import socket
 from pathlib import Path
@@ -10,10 +9,11 @@ import pandas as pd
 import pytest
 
 from _report_fixtures import write_fake_sweep
+from _shared import in_ci
 from regen_bench.reporting.cli import main as report_main
 from regen_bench.reporting.mlflow_export import MlflowExportError, export_records
 
-if os.environ.get("CI") == "true":  # in [test]: CI must cover it
+if in_ci():  # in [test]: CI must cover it
     import mlflow  # noqa: F401
 else:
     pytest.importorskip("mlflow", reason="pip install -e '.[test]' (or '.[mlflow]')")

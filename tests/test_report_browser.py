@@ -2,10 +2,9 @@
 
 Chromium and chromedriver come from the system (Debian: ``apt-get install chromium
 chromium-driver``; ``.ci/run`` installs them). Without them the test skips, except under
-``CI=true``, where it fails.
+``CI=true``, where it fails (``_shared.skip_or_fail``).
 """
 
-import os
 import shutil
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -13,17 +12,15 @@ from urllib.parse import unquote, urlparse
 import pandas as pd
 import pytest
 
-IN_CI = os.environ.get("CI") == "true"
+from _shared import skip_or_fail
+
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
                   "--window-size=1400,1000")
 
 
 def _missing(what: str):
-    message = f"{what}; install it with: apt-get install -y chromium chromium-driver"
-    if IN_CI:
-        pytest.fail(f"{message} (required under CI=true)")
-    pytest.skip(message)
+    skip_or_fail(what, "install it with: apt-get install -y chromium chromium-driver")
 
 
 @pytest.fixture

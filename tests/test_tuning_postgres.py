@@ -1,7 +1,7 @@
 """Two workers share one cell's study through a real PostgreSQL server.
 
 `.ci/run` starts the server and exports REGEN_TEST_PG_URL; without it the
-test starts its own throwaway server when initdb/pg_ctl exist, else skips.
+test starts its own throwaway server when initdb/pg_ctl exist, else skips (fails under CI=true).
 """
 
 import os
@@ -13,6 +13,8 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
+from _shared import skip_or_fail
 
 WORKER = textwrap.dedent("""
     import os, sys, time
@@ -43,7 +45,8 @@ def pg_url(tmp_path_factory):
         yield url
         return
     if not (shutil.which("initdb") and shutil.which("pg_ctl")):
-        pytest.skip("no PostgreSQL server (REGEN_TEST_PG_URL unset, initdb not found)")
+        skip_or_fail("no PostgreSQL server (REGEN_TEST_PG_URL unset, initdb/pg_ctl not found)",
+                     "install postgresql (initdb, pg_ctl) or export REGEN_TEST_PG_URL")
     import tempfile
 
     root = Path(tempfile.mkdtemp(prefix="regen-pg-"))  # outside pytest's 0700 tmp: postgres must reach it
