@@ -1,10 +1,12 @@
 """A record names the git revision of its code and whether that code had uncommitted changes."""
 
 import subprocess
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
+import regen_bench
 from regen_bench.reporting.provenance import git_revisions, revision_statement
 from regen_bench.tracking.cell_record import capture_environment, git_state
 
@@ -48,9 +50,25 @@ def test_outside_git_there_is_no_revision(tmp_path):
     assert git_state(tmp_path) == (None, None)
 
 
-def test_this_process_records_its_state():
-    env = capture_environment()
-    assert "git_dirty" in env and env["git_dirty"] in (True, False, None)
+def _git_out(cwd, *args) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout
+
+
+def test_this_process_records_its_state(checkout):
+    env = capture_environment(checkout / "regen_bench")
+    assert env["git_revision"] == _git_out(checkout, "rev-parse", "HEAD").strip()
+    assert env["git_dirty"] is False
+    (checkout / "regen_bench" / "core.py").write_text("x = 3\n")
+    assert _git_out(checkout, "status", "--porcelain").strip() == "M regen_bench/core.py"
+    env = capture_environment(checkout / "regen_bench")
+    assert env["git_revision"] == _git_out(checkout, "rev-parse", "HEAD").strip() and env["git_dirty"] is True
+    _git(checkout, "commit", "-q", "-am", "two")
+    env = capture_environment(checkout / "regen_bench")
+    assert env["git_revision"] == _git_out(checkout, "rev-parse", "HEAD").strip() and env["git_dirty"] is False
+    # the default reads the checkout this package lies in, as git itself does
+    pkg = Path(regen_bench.__file__).resolve().parent
+    top = subprocess.run(["git", "rev-parse", "HEAD"], cwd=pkg, capture_output=True, text=True)
+    assert capture_environment()["git_revision"] == (top.stdout.strip() or None)
 
 
 def test_the_report_flags_records_of_uncommitted_code():

@@ -52,8 +52,10 @@ def git_state(where: Path) -> tuple[str | None, bool | None]:
         return None, None
 
 
-def capture_environment() -> dict:
-    """Package versions, git revision, Python, platform, CPU/GPU and host of this process."""
+def capture_environment(code_dir: Path | None = None) -> dict:
+    """Package versions, git revision, Python, platform, CPU/GPU and host of this process.
+
+    code_dir: where the git state is read (default: this package's folder)."""
     import importlib.metadata as md
 
     versions = {}
@@ -62,7 +64,7 @@ def capture_environment() -> dict:
             versions[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
             versions[pkg] = None
-    rev, dirty = git_state(Path(__file__).resolve().parent)
+    rev, dirty = git_state(Path(__file__).resolve().parent if code_dir is None else Path(code_dir))
     gpu = None
     try:
         import torch
