@@ -36,9 +36,10 @@ __all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_
 log = logging.getLogger(__name__)
 
 # searches "2": CV folds grouped by subject pair, thesis loss scaling; optimal "2": bip_mse_inferred;
-# optimal "3", baselines "2": RMSE of joint-angle controlled DOFs in degrees (bip/hold/mean_rmse_deg)
+# optimal "3", baselines "2": RMSE of joint-angle controlled DOFs in degrees (bip/hold/mean_rmse_deg);
+# baselines "3": the linear baseline solved exactly (Newton-Cholesky), per-recording values
 STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "2", "optimal": "3",
-                  "baselines": "2"}
+                  "baselines": "3"}
 
 
 @dataclass(frozen=True)

@@ -54,12 +54,23 @@ def _boundary_agreement(prep_truth, prep_zcv, tolerance):
     return totals[2] / totals[0], totals[2] / totals[1]
 
 
+def _signed_errors(prep_truth, prep_zcv, tolerance):
+    """detected - true frame of each true boundary's nearest detected boundary within ``tolerance``."""
+    out = []
+    for truth, det in zip(prep_truth.segments, prep_zcv.segments):
+        found = np.array([s.start for s in det[1:]])
+        for b in (s.start for s in truth[1:]):
+            if found.size and np.abs(found - b).min() <= tolerance:
+                out.append(int(found[np.argmin(np.abs(found - b))] - b))
+    return np.array(out)
+
+
 def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
     """The default ZCV method on the 5 Hz synthetic set vs the ground truth, tolerance 3 frames (0.6 s).
 
     The ground truth is the middle of each pause (or a cycle's turning point); ZCV places a
     boundary where the velocity leaves the band, i.e. where the pause ends (thesis 3.2.1), so
-    its errors are one-sided, +1 to +3 frames. Measured (seed 0, 192 recordings): recall 0.991,
+    its errors are one-sided, mostly +1 to +3 frames (asserted below, with recall at 2 frames). Measured (seed 0, 192 recordings): recall 0.991,
     precision 0.995 (tolerance 2: 0.974 / 0.978); on the continuous-cycle generator revision
     0.981 / 0.999 (tolerance 2: 0.960 / 0.978).
     """
@@ -68,6 +79,13 @@ def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
     zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
     recall, precision = _boundary_agreement(truth, zcv, tolerance=3)
     assert recall >= 0.97 and precision >= 0.97, (recall, precision)
+    recall2, precision2 = _boundary_agreement(truth, zcv, tolerance=2)
+    assert recall2 >= 0.95 and precision2 >= 0.95, (recall2, precision2)
+    # signed error (detected - true) of each true boundary's nearest detection within 3 frames:
+    # measured 0: 141, +1: 715, +2: 205, +3: 22, -3: 2 (two cycles' turning points)
+    errors = _signed_errors(truth, zcv, tolerance=3)
+    assert np.mean((errors >= 0) & (errors <= 3)) >= 0.99, np.unique(errors, return_counts=True)
+    assert np.mean(errors >= 1) >= 0.8 and 0.8 <= errors.mean() <= 1.5, np.unique(errors, return_counts=True)
     assert zcv.segmentation["method"] == "motion" and zcv.segmentation["valid_share"] >= 0.97, zcv.segmentation
 
 

@@ -190,7 +190,13 @@ REFERENCE = ROOT / "results" / "reference" / "synthetic-smoke"
 def test_the_committed_smoke_reference_reproduces(smoke):
     """results/reference/synthetic-smoke (``python -m regen_bench +sweep=ablation profile=smoke
     paths.results=results/reference``) is what the current code computes: same cells, same metric
-    rows, same values (timings excluded; rtol 1e-6 leaves room for float rounding on another CPU)."""
+    rows, same values (timings excluded). rtol 1e-6 for every metric, from how each is computed:
+    the linear baseline is solved to its exact optimum (Newton-Cholesky, gradient tolerance 1e-10:
+    ~1e-13 relative under a perturbation of its inputs; lbfgs at its default tolerance moved the CEL
+    by 5e-6 between two x86-64 CPUs), the majority / hold / class-mean baselines are closed forms,
+    the networks train single-threaded in float32 from fixed seeds (the same kernels give the same
+    bits; the one metric reported to move on another x86-64 CPU was the linear baseline's) and the
+    BIPs are deterministic float64 filters."""
     import numpy as np
 
     tmp, _ = smoke

@@ -72,7 +72,8 @@ def fit_linear_classifier(observed: Sequence[np.ndarray], targets: Sequence[np.n
 
     observed: per recording ``(T_i, D_o)``; targets ``(T_i,)``; class_weights
     ``(K,)`` per-step sample weights by class (SegW), or None. Returns a fitted
-    sklearn pipeline (standardisation + multinomial logistic regression).
+    sklearn pipeline (standardisation + multinomial logistic regression, L2 penalty C = 1,
+    solved by Newton-Cholesky to the exact optimum: reproducible on any CPU).
     """
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import make_pipeline
@@ -85,7 +86,11 @@ def fit_linear_classifier(observed: Sequence[np.ndarray], targets: Sequence[np.n
     w = None if class_weights is None else np.asarray(class_weights, dtype=np.float64)[y]
     from threadpoolctl import threadpool_limits
 
-    model = make_pipeline(StandardScaler(), LogisticRegression(max_iter=1000))
+    # Newton-Cholesky to a gradient tolerance of 1e-10: the exact optimum to ~1e-13 relative, so the
+    # metrics do not depend on the CPU's float rounding (lbfgs at its default tol=1e-4 stopped
+    # where the rounding led it: relative 7.6e-3 of the CEL under a 1e-13 perturbation of X)
+    model = make_pipeline(StandardScaler(), LogisticRegression(solver="newton-cholesky", tol=1e-10,
+                                                               max_iter=100))
     with threadpool_limits(1):  # one BLAS thread: parallel cells share the cores; same bits every run
         model.fit(X, y, logisticregression__sample_weight=w)
     return model
