@@ -22,6 +22,10 @@ paths:
 
 progress: true          # tqdm bars per training (epochs, losses) on stderr
 
+evaluation:             # outer cross-validation (README: "Outer cross-validation over subject groups")
+  outer_folds: 1        # 1: the thesis's single train/test split; K > 1: K outer folds, each recording tested once
+  outer_search: each    # each: every fold searches anew | first: folds > 0 refit fold 0's choice (leaks)
+
 hydra:
   callbacks:
     summary:

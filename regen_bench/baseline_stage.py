@@ -11,7 +11,7 @@ from typing import Any
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 from regen_bench.stages import STAGE_VERSIONS, CellSpec
 
-__all__ = ["run_baselines_stage", "baseline_metric_rows", "basis_rows"]
+__all__ = ["run_baselines_stage", "baseline_metric_rows", "baseline_recording_rows", "basis_rows"]
 
 
 def run_baselines_stage(cache: StageCache, spec: CellSpec, prep) -> tuple[dict, Any, str]:
@@ -43,6 +43,15 @@ def baseline_metric_rows(spec: CellSpec, values: dict) -> list[dict]:
     rows += [{**base, "table": "4.4", "classification": mode, "metric": metric, "value": _float(value)}
              for mode in ("optimal", "nn") for metric, value in values["regression"].items()]
     return rows
+
+
+def baseline_recording_rows(spec: CellSpec, values: dict, prep) -> list[dict]:
+    """per_recording.csv rows of the classification baselines (majority, linear; seed 0)."""
+    from regen_bench.evaluation.recording_metrics import recording_rows
+
+    test = [int(i) for i in prep.test_idx]
+    return [r for name, vals in values.get("per_recording", {}).items()
+            for r in recording_rows(spec.cell, 0, name, test, vals)]
 
 
 def basis_rows(spec: CellSpec, seed: int, library) -> list[dict]:

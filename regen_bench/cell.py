@@ -14,12 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from regen_bench.baseline_stage import baseline_metric_rows, basis_rows, run_baselines_stage
+from regen_bench.baseline_stage import (baseline_metric_rows, baseline_recording_rows, basis_rows,
+                                       run_baselines_stage)
 from regen_bench.nets.agents import CONTROLLED, OBSERVED
 from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, run_library_stage,
                                 run_search_stage, search_key)
 
-__all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
+__all__ = ["DATA_META_KEYS", "outer_plan", "load_prepared", "subsample_recordings", "open_cell_storage",
+           "compute_cell"]
 
 log = logging.getLogger("regen_bench")
 
@@ -29,8 +31,15 @@ DATA_META_KEYS = {"name", "loader", "target_fps", "observed_dofs", "controlled_d
 _ROLES = {"mtl_rwae": ["mtl"], "rwae_cl": ["rwae", "classifier"], "cl": ["classifier"]}
 
 
-def load_prepared(spec: CellSpec):
-    """Load the dataset, subsample it per the profile, prepare it for the setting.
+def outer_plan(spec: CellSpec) -> tuple[int, str]:
+    """``(evaluation.outer_folds, evaluation.outer_search)`` of the cell (absent: ``(1, "each")``)."""
+    ev = (spec.extra.get("config") or {}).get("evaluation") or {}
+    return int(ev.get("outer_folds", 1)), str(ev.get("outer_search", "each"))
+
+
+def load_prepared(spec: CellSpec, fold: int = 0):
+    """Load the dataset, subsample it per the profile, prepare it for the setting (outer fold
+    ``fold`` of ``evaluation.outer_folds`` when that is > 1).
 
     Returns ``(dataset, prepared, data_key)``.
     """
@@ -53,10 +62,14 @@ def load_prepared(spec: CellSpec):
     for key in ("observed_dofs", "controlled_dofs"):  # DOF names or indices to keep (null: all)
         if spec.data.get(key) is not None:
             kwargs[key] = list(spec.data[key])
+    n_outer = outer_plan(spec)[0]
+    if n_outer > 1:  # the fold enters the keys only here: single-split keys stay as they were
+        kwargs.update(outer_folds=n_outer, outer_fold=int(fold))
     prep = prepare_dataset(ds, **kwargs)
     key_cfg = {"target_fps": kwargs["target_fps"], "test_fraction": spec.test_fraction,
                "n_folds": spec.n_folds, "max_recordings": spec.max_recordings}
-    key_cfg.update({k: kwargs[k] for k in ("observed_dofs", "controlled_dofs") if k in kwargs})
+    key_cfg.update({k: kwargs[k] for k in ("observed_dofs", "controlled_dofs", "outer_folds", "outer_fold")
+                    if k in kwargs})
     data_key = stage_key("data", "1", key_cfg, fingerprint=ds.fingerprint(), seed=spec.seed)
     return ds, prep, data_key
 
@@ -130,6 +143,15 @@ def _representations(nets: dict, prep):
             [enc.encode(x, agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
 
 
+def _classification_recording_rows(spec, s, perception, prep, test) -> list[dict]:
+    """per_recording.csv rows of Table 4.3's NN accuracy and CEL, one per test recording."""
+    from regen_bench.evaluation.recording_metrics import classification_values, recording_rows
+
+    probs = [perception.run(prep.observed[i])[1] for i in test]
+    values = classification_values(probs, [prep.targets[i] for i in test])
+    return recording_rows(spec.cell, s, "nn", [int(i) for i in test], values)
+
+
 def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):
     """Library stage, saved pipeline and both tables' metrics of refit seed ``s``; returns NN generations."""
     from regen_bench.evaluation.cell_metrics import evaluate_pipeline_cached, metric_row, network_rows
@@ -149,6 +171,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     test = list(prep.test_idx)
     for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
         rows[name].extend(part)
+    rows["per_recording"].extend(_classification_recording_rows(spec, s, perception, prep, test))
     # Table 4.4: pipeline metrics, optimal and NN classification
     pip_m, generated = evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
     for mode, mets in pip_m.items():
@@ -156,37 +179,67 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     return generated["nn"]
 
 
-def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
-    """All stages of one cell; writes the record files into ``out``; returns a short summary."""
-    from regen_bench.cache import StageCache
-    from regen_bench.tracking.cell_record import select_examples, write_record
+def _compute_fold(spec: CellSpec, fold: int, cache, storage, job_dir: Path, fixed: dict | None = None) -> dict:
+    """Every stage of one outer fold (the whole cell when there is one split): its dataset,
+    prepared data, searches, stage rows, record rows and examples. fixed: ``{role: params}`` to
+    refit without a search (``evaluation.outer_search=first``)."""
+    from regen_bench.tracking.cell_record import select_examples
 
-    t_start = time.perf_counter()
-    ds, prep, data_key = load_prepared(spec)
+    ds, prep, data_key = load_prepared(spec, fold)
     _check_agent_layers(spec, prep)
-    cache = StageCache(Path(spec.sweeps) / "cache", enabled=spec.cache)
-    storage = open_cell_storage(spec)
     stages = [{"stage": "prep", "key": prep.fingerprint, "reused": False, "seconds": 0.0}]
     searches = {}
     for role in _ROLES[spec.model_kind]:
-        hit, key = run_search_stage(cache, spec, role, prep, data_key, storage)
+        hit, key = run_search_stage(cache, spec, role, prep, data_key, storage,
+                                    fixed_params=None if fixed is None else fixed[role])
         models, meta = load_search(hit)
         searches[role] = (models, meta, hit)
         stages.append(_stage_row(role, key, hit))
     # baselines of this dataset x setting (shared by the three models), beside the configuration's rows
     baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
     stages.append(_stage_row("baselines", bkey, bhit))
-    rows = {"metrics": baseline_metric_rows(spec, baselines), "per_class": [], "confusion": [], "basis": []}
+    rows = {"metrics": baseline_metric_rows(spec, baselines), "per_class": [], "confusion": [], "basis": [],
+            "per_recording": baseline_recording_rows(spec, baselines, prep)}
     examples = []
     for s in range(spec.refit_seeds):
         generated_nn = _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows)
         if s == 0:
             examples = select_examples(prep, list(prep.test_idx), generated_nn)
-    write_record(spec, out, ds, prep, searches, stages, rows, examples, time.perf_counter() - t_start)
-    _write_basis(out, rows["basis"])
+    for row in rows["per_recording"]:
+        row["fold"] = int(fold)
+    return {"ds": ds, "prep": prep, "searches": searches, "stages": stages, "rows": rows, "examples": examples}
+
+
+def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
+    """All stages of one cell (of each outer fold); writes the record files into ``out``; returns
+    a short summary."""
+    from regen_bench.cache import StageCache
+    from regen_bench.tracking.cell_record import write_kfold_record, write_per_recording, write_record
+
+    t_start = time.perf_counter()
+    cache = StageCache(Path(spec.sweeps) / "cache", enabled=spec.cache)
+    storage = open_cell_storage(spec)
+    n_outer, search_mode = outer_plan(spec)
+    if n_outer == 1:
+        f = _compute_fold(spec, 0, cache, storage, job_dir)
+        write_record(spec, out, f["ds"], f["prep"], f["searches"], f["stages"], f["rows"], f["examples"],
+                     time.perf_counter() - t_start)
+        _write_basis(out, f["rows"]["basis"])
+        stages = f["stages"]
+    else:
+        folds, fixed = [], None
+        for k in range(n_outer):  # each fold a cell of its own in the cache: a rerun resumes per fold
+            folds.append(_compute_fold(spec, k, cache, storage, job_dir / f"fold{k}", fixed))
+            if search_mode == "first" and k == 0:
+                fixed = {role: dict(meta["best"]["params"]) for role, (_, meta, _) in folds[0]["searches"].items()}
+        write_kfold_record(spec, out, folds, search_mode, time.perf_counter() - t_start)
+        _write_basis(out, [{**r, "fold": k} for k, f in enumerate(folds) for r in f["rows"]["basis"]])
+        stages = [st for f in folds for st in f["stages"]]
+    write_per_recording(out, [r for f in (folds if n_outer > 1 else [f]) for r in f["rows"]["per_recording"]])
     cs = cache.stats()
     cache.close()
-    return {"stages_reused": sum(st["reused"] for st in stages[1:]), "stages": len(stages) - 1, "cache": cs}
+    return {"stages_reused": sum(st["reused"] for st in stages if st["stage"] != "prep"),
+            "stages": sum(st["stage"] != "prep" for st in stages), "cache": cs}
 
 
 def _write_basis(out: Path, basis: list[dict]) -> None:
@@ -195,4 +248,5 @@ def _write_basis(out: Path, basis: list[dict]) -> None:
 
     from regen_bench.tracking.records import write_csv
 
-    write_csv(out / "bip_basis.csv", pd.DataFrame(basis, columns=["cell", "seed", "class", "basis", "n_demos"]))
+    columns = ["cell", "seed", "class", "basis", "n_demos"] + (["fold"] if basis and "fold" in basis[0] else [])
+    write_csv(out / "bip_basis.csv", pd.DataFrame(basis, columns=columns))

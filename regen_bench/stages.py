@@ -283,30 +283,42 @@ def _collect_trials(study, role: str, n_folds: int) -> list[dict]:
     return trials
 
 
+def _search_best(fits: _SearchFits, storage, key: str, space, batched: bool, fixed_params) -> tuple[list, dict]:
+    """(trials, best trial) of a search; ``fixed_params``: no search, these parameters (trial -1)."""
+    if fixed_params is not None:
+        return [], {"trial": -1, "state": "FIXED", "value": None, "reason": "evaluation.outer_search=first",
+                    "params": dict(fixed_params), "folds": []}
+    study = _run_trials(fits, storage, key, space, batched)
+    trials = _collect_trials(study, fits.role, fits.spec.n_folds)
+    done = [t for t in trials if t["state"] == "COMPLETE"]
+    if not done:
+        reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
+        raise RuntimeError(f"{fits.role} search: every trial failed ({reasons})")
+    return trials, min(done, key=lambda t: (t["value"], t["trial"]))
+
+
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
-                     storage) -> tuple[Any, str]:
+                     storage, fixed_params: dict | None = None) -> tuple[Any, str]:
     """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key).
 
     With :func:`search_batched` the folds of all free trials train as one
-    batch of members, then the refit seeds as another.
+    batch of members, then the refit seeds as another. fixed_params: refit these (an earlier
+    outer fold's choice, ``evaluation.outer_search=first``) without a search; they enter the key.
     """
     from regen_bench.nets import save_model
     from regen_bench.tuning import parse_space
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
+    if fixed_params is not None:
+        key = stage_key(role, STAGE_VERSIONS[role], {"refit_of": key, "params": dict(fixed_params)},
+                        fingerprint=prep.fingerprint, seed=spec.seed)
     space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-        study = _run_trials(fits, storage, key, space, batched)
-        trials = _collect_trials(study, role, spec.n_folds)
-        done = [t for t in trials if t["state"] == "COMPLETE"]
-        if not done:
-            reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
-            raise RuntimeError(f"{role} search: every trial failed ({reasons})")
-        best = min(done, key=lambda t: (t["value"], t["trial"]))
+        trials, best = _search_best(fits, storage, key, space, batched, fixed_params)
         refits = [(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
                    f"{role} refit {s}") for s in range(spec.refit_seeds)]
         histories = []

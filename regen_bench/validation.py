@@ -221,6 +221,7 @@ CHECKS: dict[str, list] = {
          text("sweep_name", r"[^/\\.][^/\\]*", "a folder name (no '/', not starting with '.')"),
          flag("progress", optional=True), flag("force", optional=True)],
     "paths": [text("results"), text("sweeps")],
+    "evaluation": [number("outer_folds", low=1, integer=True), one_of("outer_search", ("each", "first"))],
     "profile": [text("name"), number("epochs", low=1, integer=True), number("batch_size", low=1, integer=True),
                 number("n_trials", low=1, integer=True), number("n_folds", low=2, integer=True),
                 number("test_fraction", low=0, high=1, low_open=True, high_open=True),

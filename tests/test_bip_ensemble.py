@@ -49,6 +49,57 @@ def test_robust_mode_is_told_apart(cases):
     assert not next(r for r in recs if r["array"] == "phase")["ok"]
 
 
+def _perturbation_std(scale):
+    """An EnKF update whose reference-mode perturbations have std ``scale(R_dd)`` (right: R_dd)."""
+    def update(self, x2, w, hx, y, noise, active):
+        innov = (y[None, :] + self._rng.standard_normal((hx.shape[0], y.shape[0])) * scale(noise)) - hx
+        if active is not None:
+            innov[:, ~active] = 0.0
+        return ensemble.enkf_update(x2, w, hx, innov, noise)
+    return update
+
+
+def _filter_setting(**changes):
+    """make_variant_filter with attributes of the made filter changed (e.g. the PF's threshold)."""
+    made, forced_mode = ge.make_variant_filter, changes.pop("mode", None)
+
+    def make(prim, stats, variant, mode, seed):
+        filt = made(prim, stats, variant, forced_mode or mode, seed)
+        for k, v in changes.items():
+            setattr(filt, k, v)
+        return filt
+    return make
+
+
+#: wrong filters the statistical test must reject: (case, variant, what is wrong, how to make it).
+#: Measured at 60 seeds (max z of the worst array): EnKF std 10 R_dd on latent 13.1; std sqrt(R_dd)
+#: (the robust perturbations) on small, phase fails; PF without resampling on small 83.5 and on
+#: latent prior200 34.9; the robust PF on latent demos 102.6. Deviations it does NOT detect in any
+#: case (README, "The statistical test of the ensemble filters"): EnKF perturbation std 2 R_dd or
+#: 0 (perturbations of std ~1e-4 are negligible beside the ensemble's spread), PF resampling
+#: threshold 0.6 or 1.0 instead of 0.5, the robust PF on the small and cyclic cases.
+WRONG_FILTERS = [
+    ("latent", "enkf_prior200", "EnKF perturbation std 10 R_dd",
+     lambda mp: mp.setattr(EnsembleFilter, "_update", _perturbation_std(lambda r: 10 * r))),
+    ("small", "enkf_prior200", "EnKF perturbation std sqrt(R_dd)",
+     lambda mp: mp.setattr(EnsembleFilter, "_update", _perturbation_std(np.sqrt))),
+    ("small", "pf_demos", "PF never resamples",
+     lambda mp: mp.setattr(ge, "make_variant_filter", _filter_setting(resample_ratio=1e-9))),
+    ("latent", "pf_prior200", "PF never resamples",
+     lambda mp: mp.setattr(ge, "make_variant_filter", _filter_setting(resample_ratio=1e-9))),
+    ("latent", "pf_demos", "robust PF (log weights, roughening)",
+     lambda mp: mp.setattr(ge, "make_variant_filter", _filter_setting(mode="robust"))),
+]
+
+
+@pytest.mark.parametrize("case,variant,wrong,apply", WRONG_FILTERS, ids=[f"{c}-{v}-{w}" for c, v, w, _ in WRONG_FILTERS])
+def test_the_statistical_test_rejects_wrong_filters(cases, monkeypatch, case, variant, wrong, apply):
+    inputs, stats, prim = cases[case]
+    apply(monkeypatch)
+    recs = ge.compare_variant(prim, inputs, stats, case, variant, "reference", range(60))
+    assert not all(r["ok"] for r in recs), (wrong, recs)
+
+
 def test_latent_reference_pf_never_learns_but_robust_does(cases):
     # reference: every density underflows, so the weights stay the prior mean exactly
     inputs, stats, prim = cases["latent"]

@@ -3,7 +3,8 @@
 Order (thesis 4.1, 4.2.1, 3.2.1): (the frame is applied at load,
 ``data.frames``) select DOFs -> source-rate segments
 (annotations or label file) -> resample to ``target_fps`` (segments mapped
-by time) -> train/test split (the dataset's own, else stratified and grouped)
+by time) -> train/test split (the dataset's own, else stratified and grouped; or outer fold
+``k`` of K, :func:`outer_split`)
 -> per-agent standard scores fitted on the training recordings only ->
 ZCV segments when needed (on the positions, or the normalised data for
 ``all_dofs``) -> per-frame targets and
@@ -24,7 +25,8 @@ from .errors import DataError
 from .preprocess import Normalizer, pad_sequences, resample_dataset, select_dofs, split_train_test, stratified_kfold
 from .types import InteractionDataset, Segment
 
-__all__ = ["SETTINGS", "SEGMENT_SOURCES", "ZCV_METHODS", "PreparedData", "prepare_dataset", "zcv_segments"]
+__all__ = ["SETTINGS", "SEGMENT_SOURCES", "ZCV_METHODS", "PreparedData", "prepare_dataset", "zcv_segments",
+           "outer_split"]
 
 logger = logging.getLogger(__name__)
 
@@ -123,6 +125,25 @@ def _fingerprint(ds: InteractionDataset, args: dict, label_file) -> str:
     return h.hexdigest()[:16]
 
 
+def outer_split(labels, groups, n_folds: int, seed: int, source: str = "data") -> tuple:
+    """The K outer folds of all recordings: ``((train_idx, test_idx), ...)``, every recording in
+    exactly one test part. Whole subject pairs per fold, stratified by class
+    (``StratifiedGroupKFold``) where every recording has a group and there are at least K of
+    them; stratified by class otherwise (e.g. NuiSI). labels, groups: ``(R,)`` (groups or None);
+    the shuffle is seeded from ``seed`` (a stream of its own: the inner folds' are unchanged)."""
+    labels = np.asarray(labels)
+    if n_folds > labels.shape[0]:
+        raise ValueError(f"evaluation.outer_folds: {n_folds} folds need at least as many recordings, "
+                         f"got {labels.shape[0]}")
+    if groups is not None and np.unique(groups).size < n_folds:
+        logger.warning("%s: %d subject pairs, fewer than %d outer folds: outer folds not grouped",
+                       source, np.unique(groups).size, n_folds)
+        groups = None
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[2])
+    folds = stratified_kfold(labels, np.arange(labels.shape[0]), n_folds, rng, groups=groups)
+    return tuple((fit, test) for fit, test in folds)
+
+
 def _check_args(setting, segment_source, label_file, target_fps, n_folds, zcv_threshold, zcv_method) -> float:
     """Validate ``prepare_dataset``'s options; returns the all-DOF ZCV threshold."""
     from regen_bench.segmentation import DEFAULT_ZCV_THRESHOLD
@@ -215,7 +236,8 @@ def _segments(recs, obs, ctl, setting, source_used, label_names, seg_names, seg_
 def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: float = 5.0,
                     test_fraction: float = 0.2, n_folds: int = 3, seed: int = 0,
                     zcv_threshold: float | None = None, segment_source: str = "auto", label_file=None,
-                    observed_dofs=None, controlled_dofs=None, zcv_method: str = "motion") -> PreparedData:
+                    observed_dofs=None, controlled_dofs=None, zcv_method: str = "motion",
+                    outer_folds: int = 1, outer_fold: int = 0) -> PreparedData:
     """Resample, split, normalise, segment and label a dataset for one setting.
 
     setting: ``"seg"``, ``"segw"`` or ``"noseg"``. target_fps: output rate.
@@ -229,6 +251,9 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
     the ``all_dofs`` threshold in normalised units per target-rate step
     (default ``DEFAULT_ZCV_THRESHOLD``).
     observed_dofs, controlled_dofs: DOF names or indices to keep (None: all).
+    outer_folds, outer_fold: 1 (default) is the single split above; K > 1 splits ALL recordings
+    into K outer folds (:func:`outer_split`; a dataset's own train/test split is not used) and
+    tests on fold ``outer_fold`` (0 <= outer_fold < K), the inner folds drawn from the rest.
     """
     from regen_bench.segmentation import class_weights, frame_targets, segmentation_quality
 
@@ -250,9 +275,13 @@ def prepare_dataset(ds: InteractionDataset, setting: str = "seg", target_fps: fl
     splits, groups = [r.split for r in recs], [r.group for r in recs]
     rng_split, rng_folds = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
     group_ids = np.array(groups) if all(g is not None for g in groups) else None
-    train_idx, test_idx = split_train_test(
-        labels, test_fraction, rng_split, groups=group_ids,
-        split=splits if all(s is not None for s in splits) else None)
+    if int(outer_folds) > 1:
+        args.update(outer_folds=int(outer_folds), outer_fold=int(outer_fold))  # default fingerprints unchanged
+        train_idx, test_idx = outer_split(labels, group_ids, int(outer_folds), int(seed), ds.source)[int(outer_fold)]
+    else:
+        train_idx, test_idx = split_train_test(
+            labels, test_fraction, rng_split, groups=group_ids,
+            split=splits if all(s is not None for s in splits) else None)
     # CV folds grouped by subject pair like the test split (where the data name enough pairs)
     if group_ids is not None and n_folds and np.unique(group_ids[train_idx]).size < int(n_folds):
         logger.warning("%s: %d subject pairs in the training split, fewer than %d folds: folds not grouped",

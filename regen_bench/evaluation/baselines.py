@@ -29,6 +29,7 @@ import numpy as np
 
 from regen_bench.evaluation.evaluate import evaluate_networks
 from regen_bench.evaluation.metrics import rmse_in_units
+from regen_bench.evaluation.recording_metrics import classification_values
 
 __all__ = ["majority_probs", "causal_features", "fit_linear_classifier", "predict_linear",
            "hold_predictions", "class_mean_trajectories", "oracle_mean_predictions", "squared_errors",
@@ -170,7 +171,8 @@ def compute_baselines(prep) -> dict[str, dict[str, float]]:
     """Every baseline of one prepared dataset (a :class:`~regen_bench.data.PreparedData`).
 
     Returns ``{"majority": {metric: v}, "linear": {...}, "regression": {hold_mse,
-    hold_rmse_cm, mean_mse, mean_rmse_cm}}`` (joint-angle controlled DOFs: ``*_rmse_deg`` too, the
+    hold_rmse_cm, mean_mse, mean_rmse_cm}, "per_recording": {"majority" | "linear": {"accuracy",
+    "cel": [per test recording]}}}`` (joint-angle controlled DOFs: ``*_rmse_deg`` too, the
     ``*_rmse_cm`` NaN); Table 4.3 metrics as
     :func:`evaluate_networks` computes them for the networks (``mse``: NaN),
     Table 4.4 ones over every test step, normalised units and cm.
@@ -186,6 +188,10 @@ def compute_baselines(prep) -> dict[str, dict[str, float]]:
                                   prep.fps, None if np.all(weights == 1.0) else weights)
     probs = [predict_linear(model, prep.observed[i], prep.fps, K) for i in test]
     out["linear"] = evaluate_networks(probs, targets, prep.class_names, float("nan"))[0]
+    # per test recording (order of prep.test_idx): the unit of the paired comparisons
+    out["per_recording"] = {"majority": classification_values([np.tile(prior, (len(t), 1)) for t in targets],
+                                                              targets),
+                            "linear": classification_values(probs, targets)}
     truth = [prep.controlled[i] for i in test]
     truth_m = [prep.raw_controlled[i] for i in test]
     hold = [hold_predictions(c) for c in truth]

@@ -20,7 +20,7 @@ import pandas as pd
 from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples, write_json
 
 __all__ = ["cell_axes", "capture_environment", "git_state", "CODE_PATHS", "base_record", "write_record", "select_examples",
-           "zcv_frame"]
+           "zcv_frame", "write_per_recording", "write_kfold_record", "pool_fold_metrics"]
 
 _HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]
 
@@ -149,11 +149,77 @@ def _write_examples(out: Path, prep, examples) -> None:
                    skeleton_edges=edges)
 
 
-def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, examples, seconds: float) -> None:
+def write_per_recording(out: Path, rows: list[dict]) -> None:
+    """per_recording.csv: the long-format per test recording values (columns in
+    :mod:`regen_bench.tracking.records`), sorted by classification, metric, fold, seed, recording."""
+    from regen_bench.evaluation.recording_metrics import PER_RECORDING_COLUMNS
+
+    frame = pd.DataFrame(rows, columns=PER_RECORDING_COLUMNS)
+    frame = frame.sort_values(["classification", "metric", "fold", "seed", "recording"], kind="stable")
+    write_csv(out / "per_recording.csv", frame.reset_index(drop=True))
+
+
+def pool_fold_metrics(fold_rows: pd.DataFrame, test_frames: dict[int, int]) -> pd.DataFrame:
+    """metrics.csv rows of a K-fold cell from its per-fold rows (``METRIC_COLUMNS`` + ``fold``).
+
+    Per (seed, table, classification, metric), the mean of the folds' values weighted by each
+    fold's test frames ``test_frames[fold]``: for every metric that is a mean over test frames
+    (accuracy, CEL, the MSEs, coverage) exactly the value over all test recordings at once; for
+    the others (balanced accuracy, macro F1, time percentiles, realtime margin) the frame-weighted
+    mean of the fold values. NaN fold values are left out (all NaN: NaN).
+    """
+    frame = fold_rows.copy()
+    frame["weight"] = frame["fold"].map(test_frames).astype(float)
+    frame.loc[~np.isfinite(frame["value"]), "weight"] = 0.0
+    frame["weighted"] = frame["value"].fillna(0.0) * frame["weight"]
+    keys = [c for c in METRIC_COLUMNS if c != "value"]
+    g = frame.groupby(keys, sort=False, dropna=False)[["weighted", "weight"]].sum().reset_index()
+    g["value"] = np.where(g["weight"] > 0, g["weighted"] / g["weight"].where(g["weight"] > 0, 1.0), np.nan)
+    return g[METRIC_COLUMNS].sort_values(_ROW_ORDER, kind="stable").reset_index(drop=True)
+
+
+_ROW_ORDER = ["seed", "table", "classification", "metric"]
+
+
+def _with_fold(rows: list[dict], fold: int) -> list[dict]:
+    return [{**r, "fold": int(fold)} for r in rows]
+
+
+def write_kfold_record(spec, out: Path, folds: list[dict], search: str, seconds: float) -> None:
+    """The record of a cell over K outer folds (``folds``: per fold ``ds, prep, searches, stages,
+    rows, examples`` as :func:`regen_bench.cell._compute_fold` returns them); the layout is in
+    :mod:`regen_bench.tracking.records`."""
+    first = folds[0]
+    rows = {name: [r for k, f in enumerate(folds) for r in _with_fold(f["rows"][name], k)]
+            for name in ("metrics", "per_class", "confusion")}
+    # a cached stage adds its rows in another order than a computed one: sorted, resumes match
+    fold_rows = pd.DataFrame(rows["metrics"], columns=METRIC_COLUMNS + ["fold"]).sort_values(
+        ["fold"] + _ROW_ORDER, kind="stable").reset_index(drop=True)
+    frames = {k: int(sum(len(f["prep"].targets[i]) for i in f["prep"].test_idx)) for k, f in enumerate(folds)}
+    pooled = pool_fold_metrics(fold_rows, frames)
+    stages = [{**st, "fold": k} for k, f in enumerate(folds) for st in f["stages"]]
+    write_record(spec, out, first["ds"], first["prep"], first["searches"], stages,
+                 {**rows, "metrics": pooled.to_dict("records")}, first["examples"], seconds,
+                 extra={"outer_folds": {"k": len(folds), "search": search, "folds": [
+                     {"fold": k, "train": len(f["prep"].train_idx), "test": len(f["prep"].test_idx),
+                      "test_frames": frames[k], "test_recordings": [int(i) for i in f["prep"].test_idx],
+                      "best_params": _search_rows(spec, f["searches"])[0]} for k, f in enumerate(folds)]}})
+    write_csv(out / "fold_metrics.csv", fold_rows)
+    trials, history = [], []
+    for k, f in enumerate(folds):
+        _, t, h = _search_rows(spec, f["searches"])
+        trials += _with_fold(t, k)
+        history += _with_fold(h, k)
+    write_csv(out / "trials.csv", pd.DataFrame(trials))
+    write_csv(out / "history.csv", pd.DataFrame(history).reindex(columns=_HISTORY_COLUMNS + ["fold"]))
+
+
+def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, examples, seconds: float,
+                 extra: dict | None = None) -> None:
     """Write record.json and the tidy files of a computed cell into ``out``.
 
     ``rows``: ``{"metrics", "per_class", "confusion"}`` lists of row dicts;
-    ``searches``: ``{role: (models, search.json dict, CacheHit)}``.
+    ``searches``: ``{role: (models, search.json dict, CacheHit)}``; ``extra``: more record.json keys.
     """
     from regen_bench.segmentation import zcv_signals
 
@@ -165,6 +231,7 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
                 "timings": {"cell_seconds": seconds}, "fps": prep.fps,
                 "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)},
                 "segmentation": prep.segmentation, "frame": ds.meta.get("frame")})
+    rec.update(extra or {})
     write_json(out / "record.json", rec)
     if ds.meta.get("frame_transforms"):  # per recording: p' = R (p - o), so a robot can map back
         transforms = ds.meta["frame_transforms"]

@@ -21,6 +21,21 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 ``class_distribution.csv``  ``cell, level, class, timesteps``
 ``zcv_example.csv`` ``t, position, velocity, threshold, event`` (Figure 3.2)
 ``examples.npz``    one test interaction per class (metres), see ``write_examples``
+``per_recording.csv`` ``cell, seed, fold, classification, recording, metric, value`` (long format):
+    a metric per test recording (``recording``: its index in the loaded, subsampled dataset;
+    ``fold``: the outer fold, 0 with a single split; ``classification``: ``optimal`` / ``nn`` or a
+    baseline's name, ``linear``, ``majority``, ``hold``, ``class_mean``; baselines have seed 0)
+
+With ``evaluation.outer_folds`` K > 1 the record also holds, per outer fold:
+
+``fold_metrics.csv`` ``METRIC_COLUMNS`` + ``fold``: each fold's metric rows as ``metrics.csv``
+    holds them for one split; ``metrics.csv`` then holds the pooled rows over all test
+    recordings (:func:`~regen_bench.tracking.cell_record.pool_fold_metrics`).
+``record.json`` ``outer_folds``: ``{"k", "search", "folds": [{"fold", "train", "test",
+    "test_frames", "test_recordings", "best_params"}]}``; its ``stages`` rows carry ``fold``;
+    ``best_params`` / ``split`` are fold 0's.
+``per_class.csv``, ``confusion.csv``, ``bip_basis.csv``, ``trials.csv``, ``history.csv`` gain a
+    ``fold`` column.
 
 Every file is written to a temporary name in the same directory and renamed
 into place, so a reader never sees a torn file; ``status.json`` is written
