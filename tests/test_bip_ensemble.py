@@ -72,12 +72,12 @@ def _filter_setting(**changes):
 
 
 #: wrong filters the statistical test must reject: (case, variant, what is wrong, how to make it).
-#: Measured at 60 seeds (max z of the worst array): EnKF std 10 R_dd on latent 13.1; std sqrt(R_dd)
-#: (the robust perturbations) on small, phase fails; PF without resampling on small 83.5 and on
-#: latent prior200 34.9; the robust PF on latent demos 102.6. Deviations it does NOT detect in any
-#: case (README, "The statistical test of the ensemble filters"): EnKF perturbation std 2 R_dd or
-#: 0 (perturbations of std ~1e-4 are negligible beside the ensemble's spread), PF resampling
-#: threshold 0.6 or 1.0 instead of 0.5, the robust PF on the small and cyclic cases.
+#: Measured at 60 seeds, every case x variant (README, "What the statistical test can and cannot
+#: tell"): rejected here with max z 13.1 (EnKF std 10 R_dd), phase failing (std sqrt(R_dd)),
+#: 83.5 and 34.9 (PF without resampling), 102.6 (robust PF). Not detected in any case: EnKF
+#: perturbation std 2 R_dd or 0 (perturbations of std ~1e-4 are negligible beside the ensemble's
+#: spread), PF resampling threshold 0.6 instead of 0.5; only in some cases: std 10 R_dd (latent
+#: prior200), threshold 1.0 (cyclic prior200), the robust PF (latent and cyclic, not small).
 WRONG_FILTERS = [
     ("latent", "enkf_prior200", "EnKF perturbation std 10 R_dd",
      lambda mp: mp.setattr(EnsembleFilter, "_update", _perturbation_std(lambda r: 10 * r))),
