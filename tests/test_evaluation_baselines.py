@@ -53,3 +53,28 @@ def test_baselines_on_synthetic(setting):
     assert b["regression"]["hold_mse"] == pytest.approx(hold)
     assert 0 < b["regression"]["mean_rmse_cm"] and 0 < b["regression"]["hold_rmse_cm"]
     np.testing.assert_equal(compute_baselines(prep), b)  # deterministic (NaN == NaN here)
+
+
+def test_the_linear_baseline_is_its_exact_optimum_whatever_the_rounding():
+    """The fitted logistic regression is the optimum of its objective (sklearn's: C * mean-free sum
+    of the log losses + ||W||^2 / 2): the gradient there is ~0, so another CPU's float rounding
+    cannot move it (lbfgs at its default tol=1e-4 stopped where its path led: the smoke CEL moved
+    by 5e-6 between two x86-64 CPUs)."""
+    from regen_bench.evaluation.baselines import causal_features, fit_linear_classifier
+
+    from _data_helpers import synthetic
+
+    prep = prepare_dataset(synthetic(n=24), setting="seg", n_folds=0)
+    obs = [prep.observed[i] for i in prep.train_idx]
+    tgt = [prep.targets[i] for i in prep.train_idx]
+    model = fit_linear_classifier(obs, tgt, prep.fps)
+    scaler, lr = model[0], model[-1]
+    x = scaler.transform(np.vstack([causal_features(o, prep.fps) for o in obs]))
+    y = np.concatenate(tgt)
+    p = lr.predict_proba(x)
+    onehot = (y[:, None] == lr.classes_[None, :]).astype(float)
+    grad_w = lr.C * (p - onehot).T @ x + lr.coef_
+    grad_b = lr.C * (p - onehot).sum(axis=0)
+    scale = lr.C * np.abs(x).sum()
+    assert np.abs(grad_w).max() / scale < 1e-9 and np.abs(grad_b).max() / (lr.C * len(y)) < 1e-9, \
+        (np.abs(grad_w).max() / scale, np.abs(grad_b).max())
