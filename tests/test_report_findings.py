@@ -23,12 +23,13 @@ REFERENCE = ROOT / "results" / "reference"
 MODELS, SEGS = ("mtl_rwae", "rwae_cl", "cl"), ("seg", "segw", "noseg")
 REV = "a" * 40
 
-#: a thesis-like grid (Tables 4.3/4.4 pattern): every finding 1-5 and both baselines hold
+#: a thesis-like grid (Tables 4.3/4.4 pattern): every finding 1-5 and both baselines hold (finding 3,
+#: "MTL neither improves nor worsens the reconstruction": equivalent within the ±10 % margin)
 THESIS_LIKE = {
     ("cl", "seg", "bip_mse"): 1.0, ("cl", "segw", "bip_mse"): 1.1, ("cl", "noseg", "bip_mse"): 2.0,
     ("rwae_cl", "seg", "bip_mse"): 1.5, ("rwae_cl", "segw", "bip_mse"): 1.6, ("rwae_cl", "noseg", "bip_mse"): 2.5,
     ("rwae_cl", "*", "bip_time_mean_s"): 1e-4, ("cl", "*", "bip_time_mean_s"): 4e-4,
-    ("mtl_rwae", "*", "mse"): 0.7, ("rwae_cl", "*", "mse"): 0.55, ("cl", "*", "mse"): math.nan,
+    ("mtl_rwae", "*", "mse"): 0.56, ("rwae_cl", "*", "mse"): 0.55, ("cl", "*", "mse"): math.nan,
     ("mtl_rwae", "noseg", "accuracy"): 0.97, ("rwae_cl", "noseg", "accuracy"): 0.75,
     ("cl", "noseg", "accuracy"): 0.75, ("*", "*", "accuracy"): 0.8,
 }
@@ -93,7 +94,11 @@ def test_a_thesis_like_grid_makes_every_finding_hold():
     frame, _, _ = _findings(make_run(np.random.default_rng(0)))
     counts = frame["finding"].value_counts().to_dict()
     assert counts == {"1": 2, "2": 3, "3": 3, "4": 1, "5": 3, "B1": 9, "B2": 9}
-    assert set(frame["verdict"]) == {"holds"}, frame[["finding", "verdict"]]
+    assert set(frame.loc[frame["finding"] != "3", "verdict"]) == {"holds"}, frame[["finding", "verdict"]]
+    assert _verdicts(frame, "3") == ["equivalent"] * 3  # the claim of equivalence holds
+    # MTL clearly worse (0.7 vs 0.55, beyond the margin): the claim is contradicted, not "holds"
+    worse, _, _ = _findings(make_run(np.random.default_rng(0), spec={**THESIS_LIKE, ("mtl_rwae", "*", "mse"): 0.7}))
+    assert _verdicts(worse, "3") == ["contradicted"] * 3
     four = frame[frame["finding"] == "4"].iloc[0]  # rwae_cl and cl tie: the first in thesis order
     assert (four["a_model"], four["b_model"], four["b_segmentation"]) == ("mtl_rwae", "rwae_cl", "noseg")
     two = frame[frame["finding"] == "2"]
@@ -309,3 +314,40 @@ def test_the_summary_tallies_each_runs_verdicts_per_finding():
     assert table.data.set_index("run").loc["filter=enkf", "6b_contradicted"] == (frame["finding"] == "6b").sum()
     both = findings_tables(summarise_metrics(metrics), records, revision="rev sentence.")
     assert [t.name for t in both] == ["findings", "findings_summary"] and both[1].caption.endswith("rev sentence.")
+
+
+def _per_recording(records, spec, rng, n=16, noise=0.02, linear=0.5):
+    """per_recording rows of every cell of ``records``: NN accuracy per test recording = spec base
+    + a recording effect shared by all configurations (the pairing) + noise; linear baseline rows."""
+    effect = rng.normal(0, 0.05, n)
+    rows = []
+    for r in records.to_dict("records"):
+        tag = {k: r[k] for k in ("data", "variant", "model", "segmentation")}
+        base = _base(spec, r["model"], r["segmentation"], "accuracy", 0.6)
+        for seed in (0, 1, 2):
+            rows += [{**tag, "cell": r["cell_id"], "seed": seed, "fold": 0, "classification": "nn",
+                      "recording": i, "metric": "accuracy", "value": base + effect[i] + noise * rng.normal()}
+                     for i in range(n)]
+        rows += [{**tag, "cell": r["cell_id"], "seed": 0, "fold": 0, "classification": "linear", "recording": i,
+                  "metric": "accuracy", "value": linear + effect[i]} for i in range(n)]
+    return pd.DataFrame(rows)
+
+
+def test_per_recording_values_decide_with_holm_and_finding_4_is_an_intersection_union_test():
+    rng = np.random.default_rng(3)
+    records, metrics = make_run(rng)
+    summary = summarise_metrics(metrics)
+    frame = findings_frame(summary, records, _per_recording(records, THESIS_LIKE, rng))
+    b2 = frame[frame["finding"] == "B2"]
+    assert set(b2["unit"]) == {"recordings"} and (b2["n_units"] == 16).all()
+    assert set(b2["verdict"]) == {"holds"} and (b2["p_holm"] >= b2["p"]).all() and (b2["ci_low"] > 0).all()
+    assert set(frame.loc[frame["finding"] == "1", "unit"]) == {"seeds"}  # no per-recording BIP rows here
+    four = frame[frame["finding"] == "4"].iloc[0]
+    assert four["unit"] == "recordings" and four["verdict"] == "holds"
+    # MTL RWAE beats CL but not RWAE + CL: the IUT cannot hold (no 'best other' chosen on test data)
+    tie = {**THESIS_LIKE, ("rwae_cl", "noseg", "accuracy"): 0.97}
+    four = findings_frame(summary, records, _per_recording(records, tie, rng)).query("finding == '4'").iloc[0]
+    assert four["verdict"] == "inconclusive" and four["b_model"] == "rwae_cl"
+    worse = {**THESIS_LIKE, ("cl", "noseg", "accuracy"): 1.1}
+    four = findings_frame(summary, records, _per_recording(records, worse, rng)).query("finding == '4'").iloc[0]
+    assert four["verdict"] == "contradicted" and four["b_model"] == "cl"

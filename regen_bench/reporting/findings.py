@@ -11,16 +11,22 @@ and the collected records (one row per cell, ``Results.records``):
   n), the difference, the combined std and the verdict of :func:`decide`.
 
 :mod:`regen_bench.reporting.findings_table` renders the frame (md/csv/tex). The verdict rule
-(:data:`VERDICT_RULE`): with d = mean_A - mean_B and SE = sqrt(s_A^2/n_A + s_B^2/n_B),
-|d| > 2 SE decides and the sign of d decides between "holds" and "contradicted"; below that,
-"inconclusive"; fewer than two seeds on a side, "inconclusive (single run)". A baseline (hold
-still, linear) is recorded once per data set and setting, so it is a constant: its term is 0.
+(:data:`VERDICT_RULE`, :mod:`regen_bench.reporting.statistics`): where both quantities have
+per-recording values (``per_recording.csv``), the difference is paired by test recording (means
+over refit seeds; by outer fold and recording under K-fold), with a bootstrap CI over test
+recordings and a sign-flip p, Holm-adjusted over the table; "holds"/"contradicted" when the
+adjusted p < 0.05 (the sign decides), "equivalent" for finding 3 (TOST within ±10 %), finding 4
+an intersection-union test against every other No Seg configuration. Where a side has no
+per-recording values (records written before they existed), the seed rule of the older
+records decides (``unit`` says which): |d| > 2 SE with SE = sqrt(s_A^2/n_A + s_B^2/n_B) over
+refit seeds, a baseline a constant (its term 0).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import pandas as pd
 
@@ -28,8 +34,9 @@ from regen_bench.reporting.baseline_rows import BASELINE_MODELS
 from regen_bench.reporting.collect import MODEL_ORDER, SEGMENTATION_ORDER, config_key_columns
 from regen_bench.reporting.tablebase import lookup_summary
 
-__all__ = ["FINDINGS", "VERDICTS", "VERDICT_RULE", "Quantity", "Comparison", "combined_std",
-           "decide", "run_settings", "comparisons", "findings_frame"]
+__all__ = ["FINDINGS", "VERDICTS", "VERDICT_RULE", "AA_FALSE_SHARE", "Quantity", "Comparison", "combined_std",
+           "decide", "decide_equivalent_by_seeds", "run_settings", "comparisons", "findings_frame",
+           "load_per_recording"]
 
 #: finding id -> (short title, the claim as the thesis makes it, with where it makes it)
 FINDINGS: dict[str, tuple[str, str]] = {
@@ -43,11 +50,12 @@ FINDINGS: dict[str, tuple[str, str]] = {
           "the number of DOFs its BIPs condition on (latent vs raw joints, shown)"),
     "3": ("MTL does not improve reconstruction",
           "the reconstruction MSE does not improve by incorporating MTL, nor is it significantly worse "
-          "(thesis 4.3, Table 4.3): MSE of MTL RWAE > RWAE + CL per segmentation; 'inconclusive' "
-          "here is no difference beyond the noise, as the thesis reports"),
+          "(thesis 4.3, line 456, Table 4.3): MSE of MTL RWAE equivalent to RWAE + CL's within ±10 % of "
+          "RWAE + CL's MSE per segmentation (TOST; 'equivalent' holds the claim)"),
     "4": ("No Seg MTL RWAE most accurate",
           "MTL RWAE without segmentation has the highest accuracy (thesis Table 4.3; 5.2: the "
-          "segmented models are less accurate): its NN accuracy > the best other No Seg configuration"),
+          "segmented models are less accurate): its NN accuracy > every other No Seg configuration's "
+          "(intersection-union test: each comparison must hold)"),
     "5": ("Latent BIPs: higher MSE",
           "BIPs on the RWAE encoding infer the controlled agent worse than BIPs on the raw joints "
           "(thesis 4.3: the RWAE does not encode time-dependent variations; 5.1; Table 4.4, optimal "
@@ -68,13 +76,28 @@ FINDINGS: dict[str, tuple[str, str]] = {
            "baseline: the NN accuracy > the causal logistic regression's (Table 4.3 baselines), per "
            "configuration"),
 }
-VERDICTS = ("holds", "contradicted", "inconclusive", "inconclusive (single run)", "not measured")
+VERDICTS = ("holds", "contradicted", "inconclusive", "equivalent", "inconclusive (single run)", "not measured")
+#: A/A calibration (tests/test_statistics.py): share of false "holds"/"contradicted" verdicts of
+#: 400 simulated A/A comparisons (20 recordings, 3 seeds a side), per row and with Holm over
+#: tables of 20 rows, nominal 0.05
+AA_FALSE_SHARE = (0.0575, 0.0025)
 VERDICT_RULE = (
-    "Verdict: with d = mean_A − mean_B and SE = sqrt(s_A^2/n_A + s_B^2/n_B) (s sample std, n seeds), "
-    "|d| > 2 SE decides: 'holds' when d has the sign the finding predicts, 'contradicted' when it has "
-    "the other; otherwise 'inconclusive'; 'inconclusive (single run)' when A or B has fewer than two "
-    "seeds; a baseline (hold still, linear) is recorded once per data set and setting and counts as a "
-    "constant (its term of SE is 0); 'not measured' when a cell failed or its records lack the metric.")
+    "Verdict (unit of resampling: the test recording): A − B is paired by test recording (each "
+    "side's mean over its refit seeds; under outer K-fold, by fold and recording), its 95 % CI a "
+    "percentile bootstrap over test recordings (scipy.stats.bootstrap), p two-sided from a sign-flip "
+    "permutation test, Holm-adjusted over all rows of this table (statsmodels multipletests); "
+    "'holds' when the adjusted p < 0.05 and A − B has the sign the finding predicts, 'contradicted' "
+    "when it has the other, else 'inconclusive'. Finding 3 is an equivalence claim: 'equivalent' "
+    "when the TOST p (paired, margin ±10 % of B's mean), adjusted, < 0.05; 'contradicted' when the CI "
+    "lies wholly outside the margin. Finding 4 is an intersection-union test against every other No "
+    "Seg configuration (its p the largest, B the closest competitor). A/A calibration: "
+    f"{AA_FALSE_SHARE[0]:.1%} of simulated A/A rows get 'holds'/'contradicted' per row, "
+    f"{AA_FALSE_SHARE[1]:.2%} with Holm (nominal 5 %). Rows marked 'seeds' in the unit column lack "
+    "per-recording values (records written before per_recording.csv): there the older seed rule "
+    "decides, |d| > 2 SE with SE = sqrt(s_A^2/n_A + s_B^2/n_B) over refit seeds (a baseline counts as "
+    "a constant, finding 3: |d| + 2 SE < margin is 'equivalent'), no Holm; 'inconclusive (single "
+    "run)' when A or B has fewer than two seeds; 'not measured' when a cell failed or its records "
+    "lack the metric.")
 
 
 @dataclass(frozen=True)
@@ -100,12 +123,14 @@ class Quantity:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Finding ``finding`` predicts A < B (``expected`` -1) or A > B (+1)."""
+    """Finding ``finding`` predicts A < B (``expected`` -1), A > B (+1) or A equivalent to B (0);
+    ``others``: every B of an intersection-union claim (finding 4: ``b`` is the first)."""
 
     finding: str
     a: Quantity
     b: Quantity
     expected: int
+    others: tuple = ()
 
 
 def combined_std(std_a: float, n_a: int, std_b: float, n_b: int, *, constant_a: bool = False,
@@ -165,16 +190,7 @@ def run_settings(records: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
-def _pick_best(lookup: dict, data: str, variant: str, candidates: list[str], seg: str,
-               table: str, classification: str, metric: str) -> str:
-    """The candidate model with the highest measured mean (first in thesis order on ties)."""
-    def mean(model: str) -> float:
-        m = lookup.get(Quantity(model, seg, table, classification, metric, variant).key(data))
-        return m[0] if m and m[2] > 0 and math.isfinite(m[0]) else -math.inf
-    return max(candidates, key=lambda m: (mean(m), -candidates.index(m)))
-
-
-def _thesis_comparisons(run: dict, configs: set, lookup: dict) -> list[Comparison]:
+def _thesis_comparisons(run: dict, configs: set) -> list[Comparison]:
     """Findings 1-5 and the baselines B1/B2, for the configurations the run has."""
     v, out = run["variant"], []
 
@@ -191,11 +207,11 @@ def _thesis_comparisons(run: dict, configs: set, lookup: dict) -> list[Compariso
         add("2", q("rwae_cl", seg, "4.4", "optimal", "bip_time_mean_s"),
             q("cl", seg, "4.4", "optimal", "bip_time_mean_s"), -1)
     for seg in SEGMENTATION_ORDER:
-        add("3", q("mtl_rwae", seg, "4.3", "nn", "mse"), q("rwae_cl", seg, "4.3", "nn", "mse"), +1)
+        add("3", q("mtl_rwae", seg, "4.3", "nn", "mse"), q("rwae_cl", seg, "4.3", "nn", "mse"), 0)
     others = [m for m in _ordered({m for m, s in configs if s == "noseg"}) if m != "mtl_rwae"]
-    if others:
-        best = _pick_best(lookup, run["data"], v, others, "noseg", "4.3", "nn", "accuracy")
-        add("4", q("mtl_rwae", "noseg", "4.3", "nn", "accuracy"), q(best, "noseg", "4.3", "nn", "accuracy"), +1)
+    if others and ("mtl_rwae", "noseg") in configs:  # against every other one, not a chosen one
+        bs = tuple(q(m, "noseg", "4.3", "nn", "accuracy") for m in others)
+        out.append(Comparison("4", q("mtl_rwae", "noseg", "4.3", "nn", "accuracy"), bs[0], +1, bs))
     for seg in SEGMENTATION_ORDER:
         add("5", q("rwae_cl", seg, "4.4", "optimal", "bip_mse"), q("cl", seg, "4.4", "optimal", "bip_mse"), +1)
     for model, seg in _ordered_configs(configs):
@@ -261,12 +277,11 @@ def comparisons(summary: pd.DataFrame, records: pd.DataFrame) -> list[tuple[dict
     """``(run, comparison)`` for every finding the records allow, in :data:`FINDINGS` order."""
     runs = run_settings(records)
     configs_of, _ = _configs_of(records)
-    lookup = lookup_summary(summary)
     pairs = []
     for run in runs.to_dict("records"):
         if run["library"] == "per_class":  # findings 1-5 are about the gated pipeline
             mine = configs_of.get((run["data"], run["variant"]), set())
-            pairs += [(run, c) for c in _thesis_comparisons(run, mine, lookup)]
+            pairs += [(run, c) for c in _thesis_comparisons(run, mine)]
     by_variant = {(r["data"], r["variant"]): r for r in runs.to_dict("records")}
     for data in runs["data"].unique():
         pairs += [(by_variant[(data, c.a.variant)], c)
@@ -284,34 +299,172 @@ def _value(lookup: dict, data: str, q: Quantity, done: dict) -> dict:
     return {"mean": mean, "std": 0.0 if q.baseline and n else std, "n": int(n), "failed": not finished}
 
 
-def findings_frame(summary: pd.DataFrame, records: pd.DataFrame) -> pd.DataFrame:
+def decide_equivalent_by_seeds(difference: float, se: float, margin: float, n_a: int, n_b: int) -> str:
+    """Finding 3's seed rule (records without per-recording values): 'equivalent' when
+    |d| + 2 SE < margin, 'contradicted' when |d| - 2 SE > margin, else 'inconclusive'."""
+    if n_a < 1 or n_b < 1 or not math.isfinite(difference):
+        return "not measured"
+    if n_a < 2 or n_b < 2 or not math.isfinite(se):
+        return "inconclusive (single run)"
+    if abs(difference) + 2.0 * se < margin:
+        return "equivalent"
+    return "contradicted" if abs(difference) - 2.0 * se > margin else "inconclusive"
+
+
+def load_per_recording(records: pd.DataFrame) -> pd.DataFrame:
+    """Every done cell's per_recording.csv (``cell_dir`` of ``records``), tagged with ``data,
+    variant, model, segmentation`` of its configuration; empty where no cell has one."""
+    from regen_bench.evaluation.recording_metrics import PER_RECORDING_COLUMNS
+
+    tags = ["data", "variant", "model", "segmentation"]
+    frames = []
+    for row in records.to_dict("records"):
+        path = Path(str(row.get("cell_dir") or "")) / "per_recording.csv"
+        if row.get("status") == "done" and row.get("cell_dir") and path.is_file():
+            frames.append(pd.read_csv(path).assign(**{k: str(row[k]) for k in tags}))
+    return (pd.concat(frames, ignore_index=True) if frames
+            else pd.DataFrame(columns=PER_RECORDING_COLUMNS + tags))
+
+
+#: per-recording metric names a baseline's quantity may be recorded under (first found wins)
+_RECORDING_METRICS = {"hold_mse": ("bip_mse", "hold_mse", "mse")}
+
+
+def _recording_values(values: dict, data: str, q: Quantity) -> pd.DataFrame | None:
+    """The per-recording rows of a quantity (None: none recorded)."""
+    group = values.get((str(data), q.variant, q.model, q.segmentation))
+    if group is None:
+        return None
+    cls = q.baseline or q.classification
+    for metric in (_RECORDING_METRICS.get(q.metric, ()) if q.baseline else ()) or (q.metric,):
+        rows = group[(group["classification"] == cls) & (group["metric"] == metric)]
+        if len(rows):
+            return rows
+    return None
+
+
+def _recording_stats(values: dict, data: str, c: Comparison, margin: float) -> dict | None:
+    """Paired per-recording statistics of a comparison (None: a side has no per-recording values).
+    Finding 4: the closest of ``others`` (IUT: its difference, CI and the largest p)."""
+    from regen_bench.reporting.statistics import compare_paired
+
+    a = _recording_values(values, data, c.a)
+    if a is None:
+        return None
+    results = []
+    for b_q in c.others or (c.b,):
+        b = _recording_values(values, data, b_q)
+        if b is None:
+            return None
+        res = compare_paired(a, b, margin=margin if c.expected == 0 else None)
+        if res["n"] < 2:
+            return None
+        results.append((b_q, res))
+    if c.others:
+        closest_q, closest = min(results, key=lambda r: r[1]["difference"] * c.expected)
+        return {**closest, "b_quantity": closest_q, "p": max(r["p"] for _, r in results),
+                "differences": [r["difference"] for _, r in results], "ps": [r["p"] for _, r in results]}
+    return {**results[0][1], "b_quantity": c.b}
+
+
+def _seed_verdict(c: Comparison, row: dict, margin: float) -> str:
+    d, se = row["difference"], row["combined_std"]
+    if c.expected == 0:
+        return decide_equivalent_by_seeds(d, se, margin, row["a_n"], row["b_n"])
+    return decide(d, se, row["a_n"], row["b_n"], c.expected,
+                  constant_a=bool(c.a.baseline), constant_b=bool(c.b.baseline))
+
+
+def _seed_row(lookup: dict, done: dict, cells: dict, run: dict, c: Comparison, b: Quantity) -> dict:
+    """The seed-level part of a row: both quantities (mean, std, n over seeds), d and SE."""
+    row = {"finding": c.finding, "data": run["data"], "run": run["run"], "profile": run["profile"],
+           "filter": run["filter"], "library": run["library"], "anchored": run["anchored"]}
+    for side, q in (("a", c.a), ("b", b)):
+        v = _value(lookup, run["data"], q, done)
+        dofs = lookup.get(Quantity(q.model, q.segmentation, "4.4", q.classification if q.table == "4.4"
+                                   else "optimal", "bip_dofs", q.variant).key(run["data"]))
+        row.update({f"{side}_{k}": getattr(q, k) for k in ("model", "segmentation", "variant", "baseline",
+                                                           "table", "classification", "metric")})
+        row.update({f"{side}_{k}": val for k, val in v.items()})
+        row[f"{side}_dofs"] = dofs[0] if dofs and dofs[2] else math.nan
+        row[f"{side}_cells"] = cells.get((str(run["data"]), q.variant, q.model, q.segmentation), "")
+    diff = row["a_mean"] - row["b_mean"] if row["a_n"] and row["b_n"] else math.nan
+    row["seed_difference"] = diff
+    row["combined_std"] = combined_std(row["a_std"], row["a_n"], row["b_std"], row["b_n"],
+                                       constant_a=bool(c.a.baseline), constant_b=bool(b.baseline)) \
+        if math.isfinite(diff) else math.nan
+    row["difference"] = diff
+    return row
+
+
+def _row(lookup, done, cells, values, run, c: Comparison) -> dict:
+    """One row of the frame, its verdict left to :func:`_decide_rows` where per-recording values exist."""
+    from regen_bench.reporting.statistics import EQUIVALENCE_MARGIN
+
+    b_mean = lookup.get(c.b.key(run["data"]), (math.nan,))[0]
+    margin = EQUIVALENCE_MARGIN * abs(b_mean) if c.expected == 0 else math.nan
+    finished = all(done.get((str(run["data"]), q.variant, q.model, q.segmentation), False)
+                   for q in (c.a, *(c.others or (c.b,))))
+    rec = _recording_stats(values, run["data"], c, margin) if finished else None
+    b = rec["b_quantity"] if rec else c.b
+    row = _seed_row(lookup, done, cells, run, c, b)
+    if c.others and rec is None:  # IUT by seeds: the closest competitor's row, every one must hold
+        rows = [_seed_row(lookup, done, cells, run, c, q) for q in c.others]
+        verdicts = [_seed_verdict(Comparison(c.finding, c.a, q, c.expected), r, margin)
+                    for q, r in zip(c.others, rows)]
+        row = min(rows, key=lambda r: r["difference"] * c.expected if math.isfinite(r["difference"]) else -math.inf)
+        verdict = ("holds" if all(v == "holds" for v in verdicts) else "contradicted" if "contradicted" in verdicts
+                   else next((v for v in verdicts if v != "holds"), "inconclusive"))
+    else:
+        verdict = None if rec else _seed_verdict(c, row, margin)
+    row.update(expected={-1: "A < B", 1: "A > B", 0: "A ≈ B (±10 %)"}[c.expected], margin=margin,
+               unit="recordings" if rec else "seeds", n_units=rec["n"] if rec else min(row["a_n"], row["b_n"]),
+               ci_low=math.nan, ci_high=math.nan, p=math.nan, verdict=verdict)
+    if rec:
+        row.update(difference=rec["difference"], ci_low=rec["ci_low"], ci_high=rec["ci_high"],
+                   p=rec["p_tost"] if c.expected == 0 else rec["p"], _rec=rec, _expected=c.expected)
+    elif math.isfinite(row["difference"]) and math.isfinite(row["combined_std"]):
+        row.update(ci_low=row["difference"] - 2 * row["combined_std"], ci_high=row["difference"] + 2 * row["combined_std"])
+    return row
+
+
+def _decide_rows(rows: list[dict]) -> None:
+    """Holm over the rows' p (per-recording rows; the seed rows have none) and their verdicts."""
+    from regen_bench.reporting.statistics import decide_all_better, decide_difference, decide_equivalence, holm
+
+    adjusted = holm([r["p"] for r in rows]) if rows else []
+    for r, p_adj in zip(rows, adjusted):
+        r["p_holm"] = float(p_adj)
+        rec = r.pop("_rec", None)
+        expected = r.pop("_expected", None)
+        if rec is None:
+            continue
+        if expected == 0:
+            r["verdict"] = decide_equivalence(p_adj, (r["ci_low"], r["ci_high"]), r["margin"])
+        elif "differences" in rec:
+            r["verdict"] = decide_all_better(rec["differences"], rec["ps"], expected, p_adj)
+        else:
+            r["verdict"] = decide_difference(r["difference"], p_adj, expected)
+
+
+def findings_frame(summary: pd.DataFrame, records: pd.DataFrame, per_recording: pd.DataFrame | None = None
+                   ) -> pd.DataFrame:
     """One tidy row per comparison (see module doc): ``finding, data, run, profile, filter, library,
     anchored, {a,b}_{model,segmentation,variant,baseline,table,classification,metric,mean,std,n,
-    failed,dofs,cells}, difference, combined_std, expected, verdict`` (``cells``: the cell ids the
-    quantity pools, space-separated)."""
+    failed,dofs,cells}, difference, ci_low, ci_high, p, p_holm, unit, n_units, margin,
+    seed_difference, combined_std, expected, verdict`` (``cells``: the cell ids the quantity pools,
+    space-separated; ``unit``: "recordings" (paired per-recording statistics) or "seeds" (the seed
+    rule: no per-recording values); ``difference``: the paired mean difference over test
+    recordings, or the difference of the seed means). per_recording: the records'
+    per-recording rows (None: read from their cell folders, :func:`load_per_recording`)."""
     lookup = lookup_summary(summary)
     _, done = _configs_of(records)
     cells = {tuple(str(k) for k in key): " ".join(sorted(g["cell_id"].astype(str)))
              for key, g in records.groupby(config_key_columns, sort=False)}
-    rows = []
-    for run, c in comparisons(summary, records):
-        row = {"finding": c.finding, "data": run["data"], "run": run["run"], "profile": run["profile"],
-               "filter": run["filter"], "library": run["library"], "anchored": run["anchored"]}
-        for side, q in (("a", c.a), ("b", c.b)):
-            v = _value(lookup, run["data"], q, done)
-            dofs = lookup.get(Quantity(q.model, q.segmentation, "4.4", q.classification if q.table == "4.4"
-                                       else "optimal", "bip_dofs", q.variant).key(run["data"]))
-            row.update({f"{side}_{k}": getattr(q, k) for k in ("model", "segmentation", "variant", "baseline",
-                                                               "table", "classification", "metric")})
-            row.update({f"{side}_{k}": val for k, val in v.items()})
-            row[f"{side}_dofs"] = dofs[0] if dofs and dofs[2] else math.nan
-            row[f"{side}_cells"] = cells.get((str(run["data"]), q.variant, q.model, q.segmentation), "")
-        diff = row["a_mean"] - row["b_mean"] if row["a_n"] and row["b_n"] else math.nan
-        se = combined_std(row["a_std"], row["a_n"], row["b_std"], row["b_n"],
-                          constant_a=bool(c.a.baseline), constant_b=bool(c.b.baseline)) \
-            if math.isfinite(diff) else math.nan
-        row.update(difference=diff, combined_std=se, expected="A < B" if c.expected < 0 else "A > B",
-                   verdict=decide(diff, se, row["a_n"], row["b_n"], c.expected,
-                                  constant_a=bool(c.a.baseline), constant_b=bool(c.b.baseline)))
-        rows.append(row)
+    per_recording = load_per_recording(records) if per_recording is None else per_recording
+    values = {tuple(str(k) for k in key): g for key, g in
+              per_recording.groupby(["data", "variant", "model", "segmentation"], sort=False)} \
+        if len(per_recording) else {}
+    rows = [_row(lookup, done, cells, values, run, c) for run, c in comparisons(summary, records)]
+    _decide_rows(rows)
     return pd.DataFrame(rows)

@@ -23,7 +23,7 @@ __all__ = ["findings_tables", "findings_table", "findings_summary_table", "quant
            "DISPLAY_COLUMNS"]
 
 DISPLAY_COLUMNS = ("Finding", "Data", "Run", "BIP", "A", "A: mean ± std (n)", "B", "B: mean ± std (n)",
-                   "A − B", "2 SE", "Verdict")
+                   "A − B", "95 % CI", "p (Holm)", "Unit (n)", "Verdict")
 _METRICS = {"bip_mse": "BIP MSE", "bip_time_mean_s": "avg. time [s]", "mse": "reconstruction MSE",
             "accuracy": "accuracy", "hold_mse": "MSE"}
 _CLASSIFICATIONS = {"optimal": "optimal", "nn": "NN"}
@@ -59,6 +59,12 @@ def format_quantity(row: dict, side: str) -> str:
     return f"{_num(mean)}{PM}{_num(std)} ({n})" if n > 1 else f"{_num(mean)} (1)"
 
 
+def _ci(row: dict) -> str:
+    """``"[-0.12, 0.03]"`` (seed rows: d ± 2 SE), ``"-"`` when not computed."""
+    lo, hi = row.get("ci_low", math.nan), row.get("ci_high", math.nan)
+    return f"[{_num(lo)}, {_num(hi)}]" if math.isfinite(lo) and math.isfinite(hi) else "-"
+
+
 def _bip_text(row: dict) -> str:
     return f"{row['filter']}, {_LIBRARIES.get(row['library'], row['library'])}, {row['anchored']}"
 
@@ -71,7 +77,8 @@ def _text_rows(frame: pd.DataFrame) -> list[list[str]]:
         out.append([f"{finding}. {FINDINGS[finding][0]}", row["data"], row["run"], _bip_text(row),
                     quantity_label(row, "a", show_variant=cross, dofs=finding == "2"), format_quantity(row, "a"),
                     quantity_label(row, "b", show_variant=cross, dofs=finding == "2"), format_quantity(row, "b"),
-                    _num(row["difference"]), _num(2 * row["combined_std"]), row["verdict"]])
+                    _num(row["difference"]), _ci(row), _num(row.get("p_holm", math.nan)),
+                    f"{row['unit']} ({row['n_units']})", row["verdict"]])
     return out
 
 
@@ -82,12 +89,16 @@ def _caption(frame: pd.DataFrame, revision: str) -> str:
               "or variants they compare (not measured)." if missing else "")
     counts = frame["verdict"].value_counts() if not frame.empty else pd.Series(dtype=int)
     tally = ", ".join(f"{counts[v]} {v}" for v in counts.index) if len(counts) else "no comparisons"
+    units = frame["unit"].value_counts().to_dict() if not frame.empty and "unit" in frame else {}
+    unit_text = (f" Unit of resampling: the test recording ({units.get('recordings', 0)} rows); "
+                 f"{units.get('seeds', 0)} rows of records without per-recording values fall back to the "
+                 "refit seeds (unit 'seeds', the seed rule, CI column d ± 2 SE, no p)." if units else "")
     return ("Which results of the thesis hold in these records: each row compares quantity A with "
             "quantity B of one run (data set and its BIP setting: filter, gated per-class library or "
             "one single BIP, anchored or not), as mean ± sample std over the refit seeds (number of "
             "seeds in brackets), 4 significant digits; std 0 where the number does not depend on the "
             "refit seed (e.g. CL's optimal-classification BIPs: raw joints, one library), so that any "
-            "difference decides. " + VERDICT_RULE + " Findings: " + claims
+            "difference decides." + unit_text + " " + VERDICT_RULE + " Findings: " + claims
             + " Rows of finding 6 appear only where the records hold both variants for the same data, "
             "profile and anchoring (otherwise omitted); a row is omitted where its run lacks one of the "
             f"compared configurations.{absent} Verdicts: {tally}. " + revision).strip()
@@ -107,11 +118,12 @@ def findings_table(summary: pd.DataFrame, records: pd.DataFrame, *, revision: st
     return Table(name="findings", title="Findings: which thesis results hold", caption=_caption(frame, revision),
                  data=data, text=text, bold=pd.DataFrame(False, index=text.index, columns=text.columns),
                  latex_columns=[tex_escape(c) for c in DISPLAY_COLUMNS], n_label_columns=4,
-                 align=["left"] * 8 + ["right", "right", "left"], float_format="%.6g")
+                 align=["left"] * 8 + ["right", "right", "right", "left", "left"], float_format="%.6g")
 
 
 #: verdict -> its word in the summary's tallies, in the order the tallies list them
-_TALLY_WORDS = {"holds": "holds", "contradicted": "contradicted", "inconclusive": "inconclusive",
+_TALLY_WORDS = {"holds": "holds", "equivalent": "equivalent", "contradicted": "contradicted",
+                "inconclusive": "inconclusive",
                 "inconclusive (single run)": "single run", "not measured": "not measured"}
 
 
