@@ -166,3 +166,24 @@ def test_outer_search_first_refits_fold_zeros_choice(kfold, tmp_path):
     a, b = (pd.read_csv(x / "fold_metrics.csv", dtype={"table": str}) for x in (d, kfold))
     a, b = (f[(f.fold == 0) & ~f.metric.isin(TIMING)].reset_index(drop=True) for f in (a, b))
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_regen_report_compare_prints_paired_differences(kfold, tmp_path, capsys):
+    from regen_bench.reporting.cli import main as report_main
+
+    other = tmp_path / "b" / kfold.name
+    other.parent.mkdir()
+    import shutil
+
+    shutil.copytree(kfold, other)
+    per = pd.read_csv(other / "per_recording.csv")
+    per.loc[(per.classification == "nn") & (per.metric == "accuracy"), "value"] -= 0.25
+    per.to_csv(other / "per_recording.csv", index=False)
+    assert report_main(["--compare", str(kfold.parent), str(other.parent)]) == 0
+    out = capsys.readouterr().out
+    assert "paired by test recording" in out and "Holm over the 6 rows" in out
+    line = next(x for x in out.splitlines() if " nn " in x and "accuracy" in x)
+    assert "0.25" in line and line.split()[3] == "24"            # 24 test recordings, A - B = 0.25
+    same = next(x for x in out.splitlines() if " linear " in x and "cel" in x)
+    assert same.split()[6] == "0" and same.split()[-2] == "1"    # identical: d = 0, p = 1
+    assert report_main(["--compare", str(kfold.parent), str(tmp_path / "missing")]) == 2

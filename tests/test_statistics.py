@@ -16,12 +16,14 @@ def _rows(values, fold=0, seed=0, start=0):
                          "value": values})
 
 
-def test_paired_differences_average_seeds_and_pair_by_fold_and_recording():
+def test_paired_differences_average_seeds_and_pair_by_recording():
     a = pd.concat([_rows([1.0, 2.0, 3.0], seed=0), _rows([3.0, 2.0, 5.0], seed=1), _rows([9.0], fold=1, start=7)])
     b = pd.concat([_rows([1.0, 1.0, 1.0, 4.0]), _rows([5.0], fold=1, start=7)])
     pairs = st.paired_differences(a, b)
-    assert pairs[["fold", "recording"]].values.tolist() == [[0, 0], [0, 1], [0, 2], [1, 7]]  # recording 3: B only
+    assert pairs["recording"].tolist() == [0, 1, 2, 7]  # recording 3: B only
     assert pairs["d"].tolist() == [1.0, 1.0, 3.0, 4.0]        # A's mean over its two seeds minus B
+    with pytest.raises(ValueError, match="more than one outer fold"):
+        st.paired_differences(pd.concat([a, _rows([1.0], fold=2)]), b)
 
 
 def test_sign_flip_p_is_exact_for_few_recordings():

@@ -369,6 +369,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--mlflow", nargs="?", const=DEFAULT_TRACKING_URI, default=None,
                    metavar="URI", help="also export the records to an MLflow tracking store "
                    f"(default URI: {DEFAULT_TRACKING_URI}; needs pip install -e '.[mlflow]')")
+    p.add_argument("--compare", nargs=2, metavar=("RUN_A", "RUN_B"), default=None,
+                   help="print the paired differences A - B (CI, p) of every shared cell and metric "
+                        "of two results folders instead of building a report")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress")
     return p
 
@@ -380,6 +383,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.max_frames < 2:
         print("regen-report: error: --max-frames must be at least 2", file=sys.stderr)
         return 2
+    if args.compare:
+        from regen_bench.reporting.comparison import compare_runs, format_run_comparison
+        try:
+            print(format_run_comparison(compare_runs(*args.compare), *args.compare))
+        except (ReportError, RecordError) as exc:
+            print("regen-report: error: " + " ".join(str(exc).split()), file=sys.stderr)
+            return 2
+        return 0
     out = Path(args.out) if args.out else default_out_dir(args.results)
     try:
         paths = build_report(args.results, out, figures=not args.tables_only,

@@ -23,7 +23,8 @@ from regen_bench.reporting.render import tex_escape
 from regen_bench.reporting.tablebase import (DECIMALS, Table, format_value, lookup_summary, round_value,
                                              status_text, summarise_metrics, table_suffix)
 
-__all__ = ["load_thesis_values", "thesis_comparison", "thesis_run_cells", "THESIS_PROFILE"]
+__all__ = ["load_thesis_values", "thesis_comparison", "thesis_run_cells", "THESIS_PROFILE", "run_recordings",
+           "compare_runs", "format_run_comparison"]
 
 log = logging.getLogger(__name__)
 
@@ -193,3 +194,50 @@ def _data_row(row, published, mean, std, n, diff, ratio, state, source) -> dict:
             "ours_std": round_value(std) if n > 1 and fin(std) else math.nan, "n_seeds": n,
             "difference": round_value(diff) if fin(diff) else math.nan,
             "ratio": float(f"{ratio:.6g}") if fin(ratio) else math.nan, "status": state, "source": source}
+
+
+# ---------------------------------------------------------------- regen-report --compare RUN_A RUN_B
+
+
+def run_recordings(root: str | Path) -> pd.DataFrame:
+    """The per_recording.csv rows of every finished cell under ``root`` (a results or sweep folder).
+
+    Raises :class:`~regen_bench.reporting.collect.ReportError` when no cell there has any."""
+    from regen_bench.reporting.collect import ReportError, find_cell_dirs
+    from regen_bench.tracking.records import read_status
+
+    frames = []
+    for cell_dir in find_cell_dirs(root):
+        path = cell_dir / "per_recording.csv"
+        if read_status(cell_dir).get("status") == "done" and path.is_file():
+            frames.append(pd.read_csv(path))
+    if not frames:
+        raise ReportError(f"{root}: no finished cell with per_recording.csv (records written before "
+                          "per-recording values existed cannot be paired by recording)")
+    return pd.concat(frames, ignore_index=True)
+
+
+def compare_runs(root_a: str | Path, root_b: str | Path) -> pd.DataFrame:
+    """Paired differences A - B for every cell, classification and metric both runs have
+    (:func:`~regen_bench.reporting.statistics.compare_records`: by test recording, fold and seed
+    means; bootstrap CI over recordings, sign-flip p, Holm over all rows)."""
+    from regen_bench.reporting.collect import ReportError
+    from regen_bench.reporting.statistics import compare_records
+
+    out = compare_records(run_recordings(root_a), run_recordings(root_b))
+    if out.empty:
+        raise ReportError(f"{root_a} and {root_b} share no cell, classification and metric with "
+                          "per-recording values on the same test recordings")
+    return out
+
+
+def format_run_comparison(frame: pd.DataFrame, root_a, root_b) -> str:
+    """A plain-text table of :func:`compare_runs`, with a line saying what it is."""
+    shown = frame.assign(ci=[f"[{lo:.4g}, {hi:.4g}]" for lo, hi in zip(frame["ci_low"], frame["ci_high"])])
+    shown = shown[["cell", "classification", "metric", "n", "a_mean", "b_mean", "difference", "ci", "p", "p_holm"]]
+    shown.columns = ["cell", "classification", "metric", "n rec.", "A mean", "B mean", "A - B", "95 % CI",
+                     "p", "p (Holm)"]
+    head = (f"A = {root_a}, B = {root_b}: paired by test recording (means over refit seeds; by fold under "
+            "outer K-fold); 95 % CI: percentile bootstrap over test recordings; p: two-sided sign-flip "
+            f"test, Holm over the {len(frame)} rows.")
+    return head + "\n" + shown.to_string(index=False, float_format=lambda x: f"{x:.4g}")

@@ -4,9 +4,9 @@ Inputs are per-recording values (``per_recording.csv`` rows: ``fold, seed, recor
 of one metric of one configuration or baseline). A comparison of A with B:
 
 1. :func:`paired_differences`: each side's value per test recording, the mean over its refit
-   seeds (a baseline has one), paired on ``(fold, recording)`` -- a recording is tested in one
-   outer fold, so under K-fold this pairs by fold and recording; a seed-by-seed pairing would give
-   the same per-recording mean difference. ``d_r = A_r - B_r``, ``n`` recordings.
+   seeds (a baseline has one), paired by recording -- a run tests a recording in one outer fold,
+   so under K-fold this pairs by fold and recording; a seed-by-seed pairing would give the same
+   per-recording mean difference. ``d_r = A_r - B_r``, ``n`` recordings.
 2. :func:`bootstrap_ci`: percentile bootstrap CI of mean(d) over test recordings
    (``scipy.stats.bootstrap``, resampling recordings; folds are not resampled separately).
 3. :func:`sign_flip_p`: two-sided p of mean(d) = 0, the paired sign-flip permutation test
@@ -36,18 +36,20 @@ __all__ = ["ALPHA", "EQUIVALENCE_MARGIN", "paired_differences", "bootstrap_ci", 
 ALPHA = 0.05
 #: equivalence margin of "no worse, no better" claims: ±10 % of B's mean
 EQUIVALENCE_MARGIN = 0.10
-_KEYS = ["fold", "recording"]
 
 
 def paired_differences(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
-    """``fold, recording, a, b, d`` for the recordings both sides have (``a``, ``b``: rows with
-    ``fold`` (absent: 0), ``seed``, ``recording``, ``value``; each side averaged over its seeds)."""
+    """``recording, a, b, d`` for the recordings both sides have (``a``, ``b``: rows with ``seed``,
+    ``recording``, ``value`` and maybe ``fold``; each side averaged over its seeds). A run tests a
+    recording in one outer fold only, so the recording is the pairing key of fold and recording
+    alike, and a K-fold run pairs with a single-split one on the recordings both tested."""
     def per_recording(x: pd.DataFrame) -> pd.Series:
-        x = x.assign(fold=x["fold"] if "fold" in x else 0)
         x = x[np.isfinite(pd.to_numeric(x["value"], errors="coerce"))]
-        return x.groupby(_KEYS)["value"].mean()
+        if "fold" in x and (x.groupby("recording")["fold"].nunique() > 1).any():
+            raise ValueError("per-recording values: a recording tested in more than one outer fold")
+        return x.groupby("recording")["value"].mean()
     joined = pd.concat([per_recording(a).rename("a"), per_recording(b).rename("b")], axis=1, join="inner")
-    joined = joined.reset_index()
+    joined = joined.rename_axis("recording").reset_index()
     joined["d"] = joined["a"] - joined["b"]
     return joined
 
