@@ -203,6 +203,44 @@ def test_revision_statement_one_mixed_and_unknown():
     assert git_revisions(pd.concat([a, c], ignore_index=True)) == {"a": [REV], "c": ["unknown"]}
 
 
+def _check_a_seed_rule_row_by_hand(frame):
+    """synthetic-thesis (3 refit seeds, no per-recording values): B2 of MTL RWAE (No Seg), from
+    its metrics.csv: NN accuracy mean and sample std over the seeds vs the linear baseline (a
+    constant), |d| > 2 SE decides."""
+    m = pd.read_csv(REFERENCE / "synthetic-thesis" / "mtl_rwae-noseg" / "metrics.csv", dtype={"table": str})
+    acc = m[(m.table == "4.3") & (m.classification == "nn") & (m.metric == "accuracy")]["value"]
+    linear = m[(m.table == "4.3") & (m.classification == "linear") & (m.metric == "accuracy")]["value"].iloc[0]
+    d, se = acc.mean() - linear, acc.std(ddof=1) / math.sqrt(len(acc))
+    want = ("holds" if d > 0 else "contradicted") if abs(d) > 2 * se else "inconclusive"
+    row = frame[(frame.run == "synthetic-thesis") & (frame.finding == "B2") & (frame.a_model == "mtl_rwae")
+                & (frame.a_segmentation == "noseg")].iloc[0]
+    assert row["unit"] == "seeds" and row["a_n"] == len(acc) == 3
+    assert row["difference"] == pytest.approx(d) and row["combined_std"] == pytest.approx(se)
+    assert row["verdict"] == want
+
+
+def _check_a_recording_row_by_hand(frame):
+    """synthetic-smoke (per-recording values): B2 of CL (No Seg), from its per_recording.csv: the
+    NN minus the linear accuracy per test recording, its mean and the exact sign-flip p (every
+    sign pattern enumerated); Holm can only raise p."""
+    import itertools
+
+    per = pd.read_csv(REFERENCE / "synthetic-smoke" / "cl-noseg" / "per_recording.csv")
+    acc = per[per.metric == "accuracy"]
+    nn = acc[acc.classification == "nn"].groupby("recording")["value"].mean()
+    lin = acc[acc.classification == "linear"].set_index("recording")["value"]
+    d = (nn - lin.loc[nn.index]).to_numpy()
+    flips = [abs(np.mean(np.array(sign) * d)) for sign in itertools.product((-1, 1), repeat=d.size)]
+    p = float(np.mean(np.array(flips) >= abs(d.mean()) - 1e-12))
+    row = frame[(frame.run == "synthetic-smoke") & (frame.finding == "B2") & (frame.a_model == "cl")
+                & (frame.a_segmentation == "noseg")].iloc[0]
+    assert row["unit"] == "recordings" and row["n_units"] == d.size
+    assert row["difference"] == pytest.approx(d.mean()) and row["p"] == pytest.approx(p)
+    assert row["p_holm"] >= row["p"] and row["ci_low"] <= d.mean() <= row["ci_high"]
+    want = ("holds" if d.mean() > 0 else "contradicted") if row["p_holm"] < 0.05 else "inconclusive"
+    assert row["verdict"] == want
+
+
 def test_committed_references_render_a_findings_table():
     results = load_results(REFERENCE)
     table = findings_table(summarise_metrics(results.metrics), results.records,
@@ -213,6 +251,8 @@ def test_committed_references_render_a_findings_table():
         assert set(mine["finding"]) == {"1", "2", "3", "4", "5", "B1", "B2"}, sweep
         assert mine["a_n"].gt(0).all() and mine["b_n"].gt(0).all(), sweep  # their records have every row
     assert set(frame["verdict"]) <= set(VERDICTS) and len(table.text) == len(frame)
+    _check_a_seed_rule_row_by_hand(frame)
+    _check_a_recording_row_by_hand(frame)
     revisions = {r for revs in git_revisions(results.records).values() for r in revs}
     if len(revisions) == 1:
         assert f"git revision {revisions.pop()}" in table.caption
