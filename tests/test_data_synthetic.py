@@ -40,7 +40,9 @@ def test_artifacts_are_a_separate_stream():
         d = np.abs(r.observed - c.observed).reshape(r.n_steps, 15, 3).max(axis=(0, 2))
         assert np.all(d[:7] == 0.0) and d[[7, 8, 13, 14]].min() > 0.005  # only the arms: glitches, stretch
     forearm = lambda r: np.linalg.norm(r.observed[:, 39:42] - r.observed[:, 42:45], axis=1)  # noqa: E731
-    assert forearm(a.recordings[1]).std() > 3 * forearm(clean.recordings[1]).std()
+    # bone-length jitter (3 %, about 8 mm) against sensor noise alone (about 3 mm); median over the 8
+    ratios = [forearm(r).std() / forearm(c).std() for r, c in zip(a.recordings, clean.recordings)]
+    assert np.median(ratios) > 2.0, ratios
     with pytest.raises(ValueError, match="artifacts"):
         generate_synthetic(n_recordings=4, artifacts="yes")
 
@@ -60,7 +62,7 @@ def test_segments_follow_the_interaction_structure():
         assert names[0] == init[inter] and names[-1] == "return"
         assert set(names[1:-1]) == {main[inter]}
         n_main = len(names) - 2
-        lo, hi = {"wave": (5, 9), "handshake": (5, 9), "rocket": (1, 1), "parachute": (3, 5)}[inter]
+        lo, hi = {"wave": (5, 9), "handshake": (4, 7), "rocket": (1, 1), "parachute": (3, 5)}[inter]
         assert lo <= n_main <= hi
         if inter in ("wave", "handshake"):  # per-cycle period jitter (CV about 0.15)
             full = [s.n_steps for s in segs[1:-1] if s.complete]

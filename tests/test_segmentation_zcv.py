@@ -61,13 +61,16 @@ def test_zcv_finds_the_true_boundaries_of_the_synthetic_set():
     boundary where the velocity leaves the band, i.e. where the pause ends (thesis 3.2.1), so
     its errors are one-sided, +1 to +3 frames. Measured (seed 0, 192 recordings): recall 0.991,
     precision 0.995 (tolerance 2: 0.974 / 0.978); on the continuous-cycle generator revision
-    0.981 / 0.999 (tolerance 2: 0.960 / 0.978).
+    0.981 / 0.999 (tolerance 2: 0.960 / 0.978); with wrist tremor, shorter handshakes and the
+rocket's dip (issue 24) 0.977 / 1.000 (tolerance 2: 0.970 / 0.993).
     """
     ds = synthetic()
     truth = prepare_dataset(ds, setting="seg", n_folds=0)  # ground-truth segments at 5 Hz
     zcv = prepare_dataset(ds, setting="seg", n_folds=0, segment_source="zcv")
     recall, precision = _boundary_agreement(truth, zcv, tolerance=3)
     assert recall >= 0.97 and precision >= 0.97, (recall, precision)
+    recall2, _ = _boundary_agreement(truth, zcv, tolerance=2)
+    assert recall2 >= 0.95, recall2
     assert zcv.segmentation["method"] == "motion" and zcv.segmentation["valid_share"] >= 0.97, zcv.segmentation
 
 

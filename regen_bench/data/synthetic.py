@@ -6,8 +6,9 @@ each the 15-joint Rokoko upper body (``synthetic_body.py``). The generator
 designs the wrist paths and poses the arms by inverse kinematics.
 
 An interaction is ``initiate -> n x main movement -> return`` (thesis 4.1):
-wave = raise, 5-9 waves, return; handshake = reach, 5-9 shakes, return;
-rocket = reach, one rise over 1.5-2.5 s to above the shoulder, return;
+wave = raise, 5-9 waves, return; handshake = reach, 4-7 shakes, return;
+rocket = reach, one rise over 1.5-2.5 s to above the shoulder with a dip on
+the way (the fists bounce, as in NuiSI), return;
 parachute = a higher reach, 3-5 lateral swings while both hands descend,
 return. The cycles are continuous: each is one segment whose phase follows a
 minimum-jerk profile (the hands stop only at its turning point), with
@@ -20,7 +21,9 @@ How a person moves (tempo, amplitude, reach and wave heights) is drawn per
 subject, so recordings of one subject resemble each other; the wave is held
 anywhere from just above the shoulder (as in NuiSI) to above the head (as the
 thesis describes). Secondary motion: the torso sways 1-3 deg and leans into
-the reach, the left arm moves a few cm with the right. Sensors: correlated
+the reach, the left arm moves a few cm with the right, and the wrists tremble (3-6 Hz,
+3-6 mm: real hands are never quite still; the 5 Hz segmentation input is
+low-passed below that band, so ZCV still finds the turning points). Sensors: correlated
 jitter and a slow drift (``artifacts=True`` adds tracking glitches and
 bone-length jitter as camera-based trackers have).
 """
@@ -31,6 +34,7 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import butter, sosfiltfilt
 
 from .skeleton import dof_names
 from .synthetic_body import (Agent, Body, add_sensor_noise, add_tracking_artifacts, draw_body, minimum_jerk,
@@ -43,10 +47,12 @@ __all__ = ["generate_synthetic", "solve_arm_angles", "pose_arm", "minimum_jerk"]
 
 logger = logging.getLogger(__name__)
 
-_N_CYCLES = {"wave": (5, 9), "shake": (5, 9), "parachute": (3, 5)}
-_PERIOD = {"wave": 1.3, "shake": 1.15, "parachute": 1.5}  # seconds per cycle at speed 1
+_N_CYCLES = {"wave": (5, 9), "shake": (4, 7), "parachute": (3, 5)}
+_PERIOD = {"wave": 1.3, "shake": 1.05, "parachute": 1.5}  # seconds per cycle at speed 1
 _AMPLITUDE = {"wave": 0.23, "shake": 0.24, "parachute": 0.27}  # peak to peak (m) at amplitude 1
 _AMPLITUDE_CV, _PERIOD_CV = 0.25, 0.15
+_TREMOR_M, _TREMOR_HZ = (0.003, 0.006), (3.0, 6.0)  # wrist tremor: std (m) per recording, band (Hz)
+_ROCKET_BOUNCE = (1.2, 2.0)
 _UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -136,6 +142,7 @@ def _phase_of_time(t: np.ndarray, cycles: list) -> np.ndarray:
     return phi
 
 
+
 @dataclass(frozen=True)
 class _Path:
     """Main movement in world coordinates: start wrist of each agent, cyclic axes and net drift (m)."""
@@ -145,6 +152,7 @@ class _Path:
     secondary: np.ndarray
     drift: np.ndarray
     bulge: float = 0.06  # forward arc (m) of the initiation (half of it on the return)
+    bounce: float = 0.0  # rocket: depth of the dip on the way up (> 1: the fists move down for a moment)
 
 
 def _design_path(rng: np.random.Generator, interaction: str, agents: tuple[Agent, Agent], styles,
@@ -180,7 +188,8 @@ def _design_path(rng: np.random.Generator, interaction: str, agents: tuple[Agent
     centre = meet - 0.5 * primary
     starts = (centre + 0.5 * gap * _UP - leader.body.hand * fwd[0],
               centre - 0.5 * gap * _UP - follower.body.hand * fwd[1])
-    return _Path(starts, primary, secondary, drift)
+    bounce = rng.uniform(*_ROCKET_BOUNCE) if interaction == "rocket" else 0.0
+    return _Path(starts, primary, secondary, drift, bounce=bounce)
 
 
 def _loop(phi: np.ndarray) -> np.ndarray:
@@ -192,13 +201,28 @@ def _loop(phi: np.ndarray) -> np.ndarray:
 def _displacement(path: _Path, tl: _Timeline, phi: np.ndarray) -> np.ndarray:
     """Main-movement displacement ``(T, 3)`` at phases ``phi`` ``(T,)``."""
     if len(tl.cycles) == 1 and not path.primary.any():  # rocket
-        return path.drift * phi[:, None] + path.secondary * np.sin(np.pi * phi)[:, None]
+        # the fists dip once on the way up (NuiSI's rockets bounce: about two peaks along the rise)
+        rise = phi + path.bounce * np.sin(2.0 * np.pi * phi) / (2.0 * np.pi)
+        return path.drift * rise[:, None] + path.secondary * np.sin(np.pi * phi)[:, None]
     a0, a1 = tl.phi_span
     k = np.clip(np.floor(phi).astype(int), 0, len(tl.amps) - 1)
     amp = tl.amps[k][:, None]
     return (amp * (path.primary * (0.5 * (1.0 - np.cos(2.0 * np.pi * phi)))[:, None]
                    + path.secondary * _loop(phi)[:, None])
             + path.drift * ((phi - a0) / (a1 - a0))[:, None])
+
+
+def _tremor(rng: np.random.Generator, n_steps: int, fps: float) -> np.ndarray:
+    """Wrist tremor ``(n_steps, 3)``: band-passed (3-6 Hz) noise, std drawn from ``_TREMOR_M`` (m).
+
+    Real hands are never quite still (NuiSI: still 5-13 % of the active phase,
+    27-34 % of the velocity power above 3 Hz); the 5 Hz segmentation input is
+    low-passed below 2.5 Hz, so the tremor does not hide the turning points from ZCV.
+    """
+    lo, hi = _TREMOR_HZ
+    sos = butter(2, [lo / (0.5 * fps), min(hi / (0.5 * fps), 0.95)], btype="bandpass", output="sos")
+    w = sosfiltfilt(sos, rng.standard_normal((n_steps, 3)), axis=0) if n_steps > 15 else np.zeros((n_steps, 3))
+    return rng.uniform(*_TREMOR_M) * w / max(float(w.std()), 1e-12)
 
 
 def _point_to_point(t: np.ndarray, t0: float, t1: float, a: np.ndarray, b: np.ndarray,
@@ -224,6 +248,7 @@ def _move_agent(rng: np.random.Generator, k: int, agent: Agent, path: _Path, tl:
     m = t >= tr0
     wrist[m] = _point_to_point(t[m], tr0, tr1, path.start[k] + d1 - d0, rest, 0.5 * bulge)
     envelope = minimum_jerk((t - ti0) / (ti1 - ti0)) - minimum_jerk((t - tr0) / (tr1 - tr0))
+    wrist = wrist + _tremor(rng, t.size, 1.0 / (t[1] - t[0]))
     amp = np.deg2rad(rng.uniform(1.0, 3.0, size=2))
     freq = rng.uniform(0.03, 0.1, size=2)
     ph = rng.uniform(0, 2 * np.pi, size=2)
