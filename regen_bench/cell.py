@@ -16,8 +16,8 @@ import numpy as np
 
 from regen_bench.baseline_stage import baseline_metric_rows, basis_rows, run_baselines_stage
 from regen_bench.nets.agents import CONTROLLED, OBSERVED
-from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, run_library_stage,
-                                run_search_stage, search_key)
+from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, model_input,
+                                run_library_stage, run_search_stage, search_key)
 
 __all__ = ["DATA_META_KEYS", "load_prepared", "subsample_recordings", "open_cell_storage", "compute_cell"]
 
@@ -108,26 +108,27 @@ def _perception_for_seed(spec: CellSpec, searches: dict, s: int, data_key: str, 
     """(perception, nets by role, representation key) of refit seed ``s``."""
     from regen_bench.pipeline import MtlPerception, RawPerception, SeparatePerception
 
-    kind = spec.model_kind
+    kind, mode = spec.model_kind, model_input(spec)
     agents = model_agent_dofs(spec, prep)
     if kind == "mtl_rwae":
         net = searches["mtl"][0][s]
-        return MtlPerception(net), {"rwae": net}, f"{search_key(spec, 'mtl', data_key, prep.fingerprint, agents)}/s{s}"
+        return (MtlPerception(net, mode), {"rwae": net},
+                f"{search_key(spec, 'mtl', data_key, prep.fingerprint, agents)}/s{s}")
     if kind == "rwae_cl":
         rwae, clf = searches["rwae"][0][s], searches["classifier"][0][s]
-        return (SeparatePerception(rwae, clf), {"rwae": rwae, "classifier": clf},
+        return (SeparatePerception(rwae, clf, mode), {"rwae": rwae, "classifier": clf},
                 f"{search_key(spec, 'rwae', data_key, prep.fingerprint, agents)}/s{s}")
     clf = searches["classifier"][0][s]
-    return RawPerception(clf), {"classifier": clf}, "raw"
+    return RawPerception(clf, mode), {"classifier": clf}, "raw"
 
 
-def _representations(nets: dict, prep):
+def _representations(perception, nets: dict, prep):
     """Per-recording (observed, controlled) trajectories the BIPs see: latent, or raw for CL only."""
     if "rwae" not in nets:
         return list(prep.observed), list(prep.controlled)
-    enc = nets["rwae"]  # each agent through its own input layer (a shared RWAE ignores the id)
-    return ([enc.encode(x, agent=OBSERVED).astype(np.float64) for x in prep.observed],
-            [enc.encode(x, agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
+    enc, net_input = nets["rwae"], perception.network_input  # model.input, each agent from its own x_0
+    return ([enc.encode(net_input(x), agent=OBSERVED).astype(np.float64) for x in prep.observed],
+            [enc.encode(net_input(x), agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
 
 
 def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):
@@ -137,7 +138,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
 
     perception, nets, rep_key = _perception_for_seed(spec, searches, s, data_key, prep)
-    obs_rep, ctl_rep = _representations(nets, prep)
+    obs_rep, ctl_rep = _representations(perception, nets, prep)
     lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
@@ -145,7 +146,8 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     rows["basis"].extend(basis_rows(spec, s, library))
     pipe = ReGenPipeline(perception, library, gate, prep.norm_observed, prep.norm_controlled)
     save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
-                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
+                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate,
+                  input_mode=perception.input_mode)
     test = list(prep.test_idx)
     for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
         rows[name].extend(part)

@@ -30,7 +30,7 @@ import numpy as np
 
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
-__all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
+__all__ = ["CellSpec", "derive_seed", "sequences_for", "model_input", "refit_mode", "run_search_stage", "run_library_stage",
            "search_batched", "model_agent_dofs", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
@@ -91,25 +91,36 @@ def derive_seed(seed: int, *parts) -> int:
     return int(np.random.SeedSequence(words).generate_state(1)[0] % (2**31 - 1))
 
 
-def sequences_for(prep, idx, both_agents: bool):
-    """Per-recording normalised sequences, targets and agent ids (0 observed, 1 controlled).
+def sequences_for(prep, idx, both_agents: bool, input_mode: str = "absolute"):
+    """Per-recording network inputs, targets and agent ids (0 observed, 1 controlled).
 
     both_agents: the shared encoder is trained on the observed AND the
     controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
-    Returns (list of ``(T_i, D_a)``, list of ``(T_i,)``, list of agent ids).
+    input_mode: ``model.input`` (:func:`regen_bench.nets.inputs.transform_input`, per agent and recording).
+    Returns (list of ``(T_i, D_a')``, list of ``(T_i,)``, list of agent ids).
     """
+    from regen_bench.nets.inputs import transform_input
+
     agents = (0, 1) if both_agents else (0,)  # per recording: observed, then controlled
-    xs = [(prep.observed, prep.controlled)[a][i] for i in idx for a in agents]
+    xs = [transform_input((prep.observed, prep.controlled)[a][i], input_mode) for i in idx for a in agents]
     return xs, [prep.targets[i] for i in idx for _ in agents], [a for _ in idx for a in agents]
 
 
 def model_agent_dofs(spec: CellSpec, prep) -> tuple[int, int] | None:
     """``model.agent_layers`` on the prepared data: RWAE per-agent DOFs (D_o, D_c), or None (shared; CL)."""
     from regen_bench.nets.agents import resolve_agent_dofs
+    from regen_bench.nets.inputs import input_width
     if spec.model_kind not in ("mtl_rwae", "rwae_cl"):
         return None
     mode = ((spec.extra.get("config") or {}).get("model") or {}).get("agent_layers", "auto")
-    return resolve_agent_dofs(str(mode), prep.observed[0].shape[1], prep.controlled[0].shape[1])
+    width = input_width(prep.observed[0].shape[1], model_input(spec)), input_width(prep.controlled[0].shape[1],
+                                                                                   model_input(spec))
+    return resolve_agent_dofs(str(mode), *width)
+
+
+def model_input(spec: CellSpec) -> str:
+    """``model.input`` (default ``absolute``, the thesis): what every network reads of a frame."""
+    return str(((spec.extra.get("config") or {}).get("model") or {}).get("input", "absolute"))
 
 
 def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
@@ -119,6 +130,10 @@ def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
            "device": "cpu" if spec.device == "cpu" else "accel"}
     if role != "rwae":
         cfg["setting"] = spec.setting
+    if model_input(spec) != "absolute":  # only when it changes the nets: thesis keys stay as they were
+        cfg["input"] = model_input(spec)
+    if refit_mode(spec) != "full":  # full: the refit as it was, under the keys it had
+        cfg["refit_epochs"] = refit_mode(spec)
     if role in ("rwae", "mtl"):
         cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
         if agent_dofs is not None:  # only when it changes the model: shared-layer keys stay as they were
@@ -151,6 +166,11 @@ def search_batched(spec: CellSpec) -> bool:
     return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
 
 
+def refit_mode(spec: CellSpec) -> str:
+    """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
+    return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
+
+
 class _SearchFits:
     """The fits of one role's search: training sets per fold, parameters, seeds, trainers."""
 
@@ -160,6 +180,7 @@ class _SearchFits:
         self.weights = np.asarray(prep.class_weights, dtype=np.float64)
         self.both = role in ("rwae", "mtl")
         self.agent_dofs = model_agent_dofs(spec, prep) if self.both else None
+        self.epochs = spec.epochs  # the refit's may be fewer (tuning.refit_epochs=search)
         self._sets: dict = {}
 
     def sequence_set(self, idx):
@@ -170,7 +191,7 @@ class _SearchFits:
             return None
         key = tuple(int(i) for i in idx)
         if key not in self._sets:
-            xs, ys, agents = sequences_for(self.prep, idx, self.both)
+            xs, ys, agents = sequences_for(self.prep, idx, self.both, model_input(self.spec))
             self._sets[key] = SequenceSet.from_sequences(xs, ys, None if self.agent_dofs is None else agents)
         return self._sets[key]
 
@@ -187,7 +208,7 @@ class _SearchFits:
         from regen_bench.nets import TrainConfig
 
         sp = self.spec
-        return TrainConfig(epochs=sp.epochs, batch_size=sp.batch_size, patience=sp.patience,
+        return TrainConfig(epochs=self.epochs, batch_size=sp.batch_size, patience=sp.patience,
                            seed=seed, device=sp.device, progress=bool(sp.extra.get("progress", False)),
                            desc=desc)
 
@@ -214,14 +235,19 @@ class _SearchFits:
                  f"{role} trial {trial_index} fold {f}") for f, (tr, va) in enumerate(self.prep.folds)]
 
     def trial_outcome(self, results, trial_index: int) -> dict:
-        """Fold results -> the objective's outcome (the first failing fold fails the trial)."""
-        scores = []
+        """Fold results -> the objective's outcome (the first failing fold fails the trial); its attrs
+        hold each fold's validation-best epoch and learning curves (:mod:`regen_bench.tuning.refit`)."""
+        from regen_bench.tuning.refit import compact_history
+
+        scores, attrs = [], {}
         for f, res in enumerate(results):
             if res.status != "done":
                 return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
             scores.append(float(res.best_val_loss))
+            attrs[f"best_epoch_{f}"] = int(res.best_epoch)
+            attrs[f"history_{f}"] = compact_history(res.history)
             log.info("%s trial %d fold %d: val loss %.5f", self.role, trial_index, f, res.best_val_loss)
-        return {"value": float(np.mean(scores)), "folds": scores}
+        return {"value": float(np.mean(scores)), "folds": scores, "attrs": attrs}
 
 
 def _run_trials(fits: _SearchFits, storage, key: str, space, batched: bool):
@@ -278,8 +304,24 @@ def _collect_trials(study, role: str, n_folds: int) -> list[dict]:
                        "value": t.value, "reason": t.user_attrs.get("reason", ""),
                        "params": t.user_attrs.get("params_json", {}),
                        "folds": [t.user_attrs[f"fold_{i}"] for i in range(n_folds)
-                                 if f"fold_{i}" in t.user_attrs]})
+                                 if f"fold_{i}" in t.user_attrs],
+                       "best_epochs": [t.user_attrs.get(f"best_epoch_{i}") for i in range(n_folds)
+                                       if f"fold_{i}" in t.user_attrs]})
     return trials
+
+
+def _search_history(study, role: str, n_folds: int) -> list[dict]:
+    """history rows ``{role, trial, fold, epoch, split, loss, recon, mmd, cel}`` of every trial x fold."""
+    from regen_bench.tuning.refit import expand_history
+
+    rows = []
+    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+        if t.state.name != "COMPLETE" or "trial_index" not in t.user_attrs:
+            continue
+        for f in range(n_folds):
+            for h in expand_history(t.user_attrs.get(f"history_{f}")):
+                rows.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "fold": f, **h})
+    return rows
 
 
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
@@ -291,6 +333,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     """
     from regen_bench.nets import save_model
     from regen_bench.tuning import parse_space
+    from regen_bench.tuning.refit import loss_shares, refit_epoch_count
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
@@ -306,16 +349,25 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
             reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
             raise RuntimeError(f"{role} search: every trial failed ({reasons})")
         best = min(done, key=lambda t: (t["value"], t["trial"]))
+        refit = {"mode": refit_mode(spec), "best_epochs": best.get("best_epochs", []),
+                 "epochs": refit_epoch_count(best.get("best_epochs", []), spec.epochs, refit_mode(spec))}
+        fits.epochs = refit["epochs"]
+        log.info("%s refit: %d epochs (tuning.refit_epochs=%s; the chosen trial's best epochs %s)", role,
+                 refit["epochs"], refit["mode"], refit["best_epochs"])
         refits = [(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
                    f"{role} refit {s}") for s in range(spec.refit_seeds)]
-        histories = []
+        histories, shares = [], []
         for s, res in enumerate(fits.fit(refits, batched)):
             if res.status != "done":
                 raise RuntimeError(f"{role} refit seed {s} failed: {res.reason}")
             save_model(res.model, directory / f"model_s{s}.pt")
             for h in res.history:
                 histories.append({"seed": s, "role": role, **h})
-        save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories})
+            if role != "classifier":
+                shares.append({"seed": s, **loss_shares(res.history, float(best["params"].get("lam", 1.0)))})
+        save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories,
+                                              "refit_epochs": refit, "loss_shares": shares,
+                                              "search_history": _search_history(study, role, spec.n_folds)})
         return {"best_params": best["params"], "best_value": best["value"],
                 "seconds": time.perf_counter() - t0}
 

@@ -232,7 +232,9 @@ CHECKS: dict[str, list] = {
               number("hidden", low=1, integer=True, optional=True), flag("latent", optional=True),
               one_of("recon", ("sum", "mean"), optional=True), one_of("imq_scale", ("raw", "dim"), optional=True),
               # = regen_bench.nets.agents.AGENT_LAYER_MODES (literal here: validation runs before torch loads)
-              one_of("agent_layers", ("auto", "always", "never"), optional=True)],
+              one_of("agent_layers", ("auto", "always", "never"), optional=True),
+              # = regen_bench.nets.inputs.INPUT_MODES (literal: validation runs before torch loads)
+              one_of("input", ("absolute", "displacement", "both"), optional=True)],
     "segmentation": [text("name"), one_of("setting", ("seg", "segw", "noseg")),
                      number("zcv_threshold", low=0, low_open=True, optional=True, nullable=True),
                      one_of("segment_source", SEGMENT_SOURCES, optional=True),
@@ -251,7 +253,8 @@ CHECKS: dict[str, list] = {
             number("roughening", low=0, optional=True), one_of("library", LIBRARIES, optional=True), _bip_library],
     "gating": [number("y_threshold", low=0, high=1), number("delta_threshold", low=0, high=1)],
     "tuning": [one_of("sampler", ("random",)), text("storage", optional=True, nullable=True),
-               flag("batched", optional=True), _tuning_space],
+               flag("batched", optional=True), one_of("refit_epochs", ("search", "full"), optional=True),
+               _tuning_space],
     "data": [text("name"), one_of("loader", sorted(LOADERS)), number("target_fps", low=0, low_open=True),
              optional_list("observed_dofs"), optional_list("controlled_dofs"),
              number("interpolate_gaps", low=0, integer=True, optional=True), flag("allow_pickle", optional=True),

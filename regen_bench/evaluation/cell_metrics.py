@@ -27,7 +27,7 @@ def network_rows(spec, seed: int, perception, nets: dict, prep, test) -> dict:
     probs = [perception.run(prep.observed[i])[1] for i in test]
     recon = float("nan")
     if "rwae" in nets:
-        xs = [prep.observed[i] for i in test] + [prep.controlled[i] for i in test]
+        xs = [perception.network_input(x) for x in [prep.observed[i] for i in test] + [prep.controlled[i] for i in test]]
         ys = [prep.targets[i] for i in test] * 2
         agents = [0] * len(test) + [1] * len(test)  # an agent-specific RWAE reconstructs each agent's own DOFs
         recon = float(evaluate_rwae(nets["rwae"], SequenceSet.from_sequences(xs, ys, agents))["recon_mse"])

@@ -88,8 +88,9 @@ def load_library(directory: Path) -> PrimitiveLibrary:
 
 
 def save_pipeline(directory: Path, *, kind: str, library_dir: Path, nets: dict, observed_norm,
-                  controlled_norm, gate: GateConfig) -> Path:
-    """Write ``directory/manifest.json`` + copies of the nets and the library."""
+                  controlled_norm, gate: GateConfig, input_mode: str = "absolute") -> Path:
+    """Write ``directory/manifest.json`` + copies of the nets and the library (``input``: model.input,
+    written only when not the thesis's ``absolute``)."""
     import shutil
 
     from regen_bench.cache import save_json
@@ -103,9 +104,12 @@ def save_pipeline(directory: Path, *, kind: str, library_dir: Path, nets: dict, 
     shutil.copytree(library_dir, lib)
     for role, net in nets.items():
         save_model(net, directory / f"{role}.pt")
-    save_json(directory / "manifest.json", {
+    manifest = {
         "kind": kind, "nets": sorted(nets),
         "observed_norm": observed_norm.to_dict(), "controlled_norm": controlled_norm.to_dict(),
         "gate": {"y_threshold": gate.y_threshold, "delta_threshold": gate.delta_threshold},
-    })
+    }
+    if input_mode != "absolute":
+        manifest["input"] = input_mode
+    save_json(directory / "manifest.json", manifest)
     return directory

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from regen_bench.nets.agents import CONTROLLED, OBSERVED
+from regen_bench.nets.inputs import InputStream, restore_absolute, transform_input
 from regen_bench.pipeline.artifacts import load_library
 from regen_bench.pipeline.gating import GateConfig, GateDecision, decide_gate
 from regen_bench.pipeline.library import PrimitiveLibrary
@@ -47,9 +48,23 @@ class StepOutput:
 
 
 class Perception:
-    """The network side: per step, the BIP's observed representation and class probabilities."""
+    """The network side: per step, the BIP's observed representation and class probabilities.
+
+    ``input_mode`` (``model.input``, :mod:`regen_bench.nets.inputs`): what the networks read of
+    each frame; the online transform remembers the observed agent's first frame after ``reset``.
+    """
 
     latent = False
+    input_mode = "absolute"
+
+    def _init_input(self, input_mode: str) -> None:
+        self.input_mode = input_mode
+        self._stream = InputStream(input_mode)
+        self._x0_controlled = None
+
+    def network_input(self, x: np.ndarray) -> np.ndarray:
+        """A whole recording ``(T, D)`` normalised -> what the networks read ``(T, D')``."""
+        return transform_input(x, self.input_mode)
 
     def reset(self) -> None:
         raise NotImplementedError
@@ -84,70 +99,85 @@ class _LatentPerception(Perception):
 
     def decode(self, rep_t, rep_prev):
         z = np.stack([rep_prev, rep_t])
-        return self.encoder.decode_sequence(z, agent=CONTROLLED)[-1].astype(np.float64)
+        out = self.encoder.decode_sequence(z, agent=CONTROLLED)[-1].astype(np.float64)
+        # displacement: the decoder outputs x_t - x_0; x_0 is the robot's start pose (represent_controlled)
+        return restore_absolute(out, self._x0_controlled, self.input_mode)
 
     def represent_controlled(self, x):
-        z, _, _ = self.encoder.step(x, self.encoder.initial_state(), agent=CONTROLLED)
+        """The robot's start pose: the controlled agent's first frame (its x_0 under ``displacement``)."""
+        self._x0_controlled = np.asarray(x, dtype=np.float64).copy()
+        first = transform_input(self._x0_controlled[None], self.input_mode)[0]
+        z, _, _ = self.encoder.step(first, self.encoder.initial_state(), agent=CONTROLLED)
         return np.asarray(z, dtype=np.float64)
 
 
 class MtlPerception(_LatentPerception):
     """MTL RWAE: one network encodes and classifies."""
 
-    def __init__(self, net):
+    def __init__(self, net, input_mode: str = "absolute"):
         self.net = self.encoder = net
+        self._init_input(input_mode)
         self.reset()
 
     def reset(self):
         self._state = self.net.initial_state()
+        self._stream.reset()
 
     def step(self, x):
-        z, probs, self._state = self.net.step(x, self._state, agent=OBSERVED)
+        z, probs, self._state = self.net.step(self._stream.step(x), self._state, agent=OBSERVED)
         return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
 
     def run(self, x):
-        return (self.net.encode(x, agent=OBSERVED).astype(np.float64),
-                self.net.predict_proba(x, agent=OBSERVED).astype(np.float64))
+        xi = self.network_input(x)
+        return (self.net.encode(xi, agent=OBSERVED).astype(np.float64),
+                self.net.predict_proba(xi, agent=OBSERVED).astype(np.float64))
 
 
 class SeparatePerception(_LatentPerception):
     """RWAE + CL: a plain RWAE encodes, a separate recurrent classifier classifies."""
 
-    def __init__(self, rwae, classifier):
+    def __init__(self, rwae, classifier, input_mode: str = "absolute"):
         self.rwae, self.classifier = rwae, classifier
         self.encoder = rwae
+        self._init_input(input_mode)
         self.reset()
 
     def reset(self):
         self._zs = self.rwae.initial_state()
         self._cs = self.classifier.initial_state()
+        self._stream.reset()
 
     def step(self, x):
-        z, _, self._zs = self.rwae.step(x, self._zs, agent=OBSERVED)
-        _, probs, self._cs = self.classifier.step(x, self._cs)
+        xi = self._stream.step(x)
+        z, _, self._zs = self.rwae.step(xi, self._zs, agent=OBSERVED)
+        _, probs, self._cs = self.classifier.step(xi, self._cs)
         return np.asarray(z, dtype=np.float64), np.asarray(probs, dtype=np.float64)
 
     def run(self, x):
-        return (self.rwae.encode(x, agent=OBSERVED).astype(np.float64),
-                self.classifier.predict_proba(x).astype(np.float64))
+        xi = self.network_input(x)
+        return (self.rwae.encode(xi, agent=OBSERVED).astype(np.float64),
+                self.classifier.predict_proba(xi).astype(np.float64))
 
 
 class RawPerception(Perception):
     """CL only: the classifier gates BIPs that work on the normalised joints."""
 
-    def __init__(self, classifier):
+    def __init__(self, classifier, input_mode: str = "absolute"):
         self.classifier = classifier
+        self._init_input(input_mode)
         self.reset()
 
     def reset(self):
         self._cs = self.classifier.initial_state()
+        self._stream.reset()
 
-    def step(self, x):
-        _, probs, self._cs = self.classifier.step(x, self._cs)
+    def step(self, x):  # the BIPs read the joints themselves, the classifier model.input
+        _, probs, self._cs = self.classifier.step(self._stream.step(x), self._cs)
         return np.asarray(x, dtype=np.float64), np.asarray(probs, dtype=np.float64)
 
     def run(self, x):
-        return np.asarray(x, dtype=np.float64), self.classifier.predict_proba(x).astype(np.float64)
+        probs = self.classifier.predict_proba(self.network_input(x)).astype(np.float64)
+        return np.asarray(x, dtype=np.float64), probs
 
 
 class Conditioner:
@@ -281,12 +311,13 @@ def load_pipeline(path: str | Path, seed_index: int = 0):
     meta = json.loads((path / "manifest.json").read_text())
     nets = {role: load_model(path / f"{role}.pt") for role in meta["nets"]}
     kind = meta["kind"]
+    mode = meta.get("input", "absolute")  # model.input; absent in manifests written before it existed
     if kind == "mtl_rwae":
-        perception = MtlPerception(nets["rwae"])
+        perception = MtlPerception(nets["rwae"], mode)
     elif kind == "rwae_cl":
-        perception = SeparatePerception(nets["rwae"], nets["classifier"])
+        perception = SeparatePerception(nets["rwae"], nets["classifier"], mode)
     elif kind == "cl":
-        perception = RawPerception(nets["classifier"])
+        perception = RawPerception(nets["classifier"], mode)
     else:
         raise ValueError(f"{path / 'manifest.json'}: unknown model kind {kind!r}")
     return ReGenPipeline(perception, load_library(path / "library"), GateConfig(**meta["gate"]),

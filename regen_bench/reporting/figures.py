@@ -313,6 +313,8 @@ def plot_history(ax: plt.Axes, frame: pd.DataFrame, *, title: str | None = None)
 def history_figure(results: Results, data: str) -> plt.Figure | None:
     """Training curves: one panel per configuration and role."""
     hist = results.history[results.history["data"] == data]
+    if "stage" in hist.columns:  # the refits' curves (the search's: figures_learning)
+        hist = hist[hist["stage"].fillna("refit").astype(str) == "refit"]
     if hist.empty:
         return None
     configs = results.configurations(data)

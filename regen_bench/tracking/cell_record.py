@@ -22,7 +22,8 @@ from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_c
 __all__ = ["cell_axes", "capture_environment", "git_state", "CODE_PATHS", "base_record", "write_record", "select_examples",
            "zcv_frame"]
 
-_HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]
+# stage: refit (seed = refit seed) or search (trial x fold; seed empty); records before issue 24: refits only
+_HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel", "stage", "trial", "fold"]
 
 
 def cell_axes(spec) -> dict:
@@ -103,9 +104,12 @@ def _search_rows(spec, searches) -> tuple[dict, list, list]:
                    "value": t["value"], "reason": t["reason"]}
             row.update({f"param_{k}": v for k, v in sorted(t["params"].items())})
             row.update({f"fold_{i}": v for i, v in enumerate(t["folds"])})
+            row.update({f"best_epoch_{i}": v for i, v in enumerate(t.get("best_epochs") or [])})
             trial_rows.append(row)
-        for h in meta["history"]:
-            hist_rows.append({"cell": spec.cell, **h})
+        for h in meta["history"]:  # the refits, then every search trial x fold (issue 24)
+            hist_rows.append({"cell": spec.cell, "stage": "refit", **h})
+        for h in meta.get("search_history", []):
+            hist_rows.append({"cell": spec.cell, "stage": "search", **h})
     return best, trial_rows, hist_rows
 
 
@@ -162,7 +166,10 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
                 "interaction_names": list(prep.interaction_names), "stages": stages,
                 "timings": {"cell_seconds": seconds}, "fps": prep.fps,
                 "split": {"train": len(prep.train_idx), "test": len(prep.test_idx)},
-                "segmentation": prep.segmentation, "frame": ds.meta.get("frame")})
+                "segmentation": prep.segmentation, "frame": ds.meta.get("frame"),
+                # tuning.refit_epochs and the MTL / RWAE loss balance (issue 24), per network role
+                "refit_epochs": {r: m.get("refit_epochs") for r, (_, m, _) in searches.items()},
+                "loss_shares": {r: m.get("loss_shares") for r, (_, m, _) in searches.items() if r != "classifier"}})
     write_json(out / "record.json", rec)
     if ds.meta.get("frame_transforms"):  # per recording: p' = R (p - o), so a robot can map back
         transforms = ds.meta["frame_transforms"]

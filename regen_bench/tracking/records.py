@@ -17,7 +17,9 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 ``per_class.csv``   ``cell, seed, class, precision, recall, f1, support``
 ``trials.csv``      ``cell, role, trial, state, value, param_*, fold_*``
 ``confusion.csv``   ``cell, seed, true, pred, value`` (rows normalised to 1)
-``history.csv``     ``cell, seed, role, epoch, split, loss, recon, mmd, cel``
+``history.csv``     ``cell, seed, role, epoch, split, loss, recon, mmd, cel, stage, trial, fold``
+    (per epoch and split ``train``/``val``; ``stage`` ``refit``: a refit seed's curve, ``search``: a
+    trial x fold's; files written before these three columns hold refits only)
 ``class_distribution.csv``  ``cell, level, class, timesteps``
 ``zcv_example.csv`` ``t, position, velocity, threshold, event`` (Figure 3.2)
 ``examples.npz``    one test interaction per class (metres), see ``write_examples``
