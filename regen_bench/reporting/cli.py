@@ -161,12 +161,34 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
                       f"Training curves{on}",
                       "Train and validation loss per epoch, one panel per configuration and "
                       "network role (mean over seeds, band = min..max).", section)
+    _add_learning_curves(report, results, configs, sfx, on, section)
     report.add_figure(report.draw(lambda: F.bip_time_figure(results, data), f"fig_bip_time{sfx}"),
                       f"BIP conditioning time{on}",
                       "Mean (filled) and p99 (hollow) BIP conditioning time against the number "
                       "of BIP DOFs per configuration and classification, benchmark curves "
                       "where present, and the 1/f real-time budgets.", section)
     return confusion_rows
+
+
+def _add_learning_curves(report: _Report, results: Results, configs, sfx: str, on: str, section: str) -> None:
+    """One learning-curve figure per cell (:mod:`regen_bench.reporting.figures_learning`)."""
+    from regen_bench.reporting.collect import config_label
+    from regen_bench.reporting.figures_learning import learning_curve_figure
+
+    hist, records = results.history, results.records.set_index("cell_id")
+    for _, cfg in configs.iterrows():
+        for cid in sorted(cfg["cell_ids"]):
+            rows = hist[hist["cell_id"] == cid] if not hist.empty else hist
+            label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
+            title = f"{label}: {cid}" if len(cfg["cell_ids"]) > 1 else label
+            stem = f"fig_learning_{_config_slug(cfg)}{'_' + _slug(cid) if len(cfg['cell_ids']) > 1 else ''}{sfx}"
+            record = records.loc[cid, "record"] if cid in records.index else None
+            report.add_figure(report.draw(lambda r=rows, rec=record, t=title: learning_curve_figure(r, rec, t), stem),
+                              f"Learning curves: {title}{on}",
+                              "Loss per epoch of every search trial x fold (train blue, validation orange, "
+                              "dots: validation-best epochs) and of the refits (black; dashed: the epochs "
+                              "the refit trained, tuning.refit_epochs), per loss term; RWAE roles: each "
+                              "term's share of the refit's training loss.", f"Learning curves{on}")
 
 
 def _add_confusion_data(report: _Report, confusion_rows: list[pd.DataFrame]) -> None:

@@ -14,10 +14,10 @@ from regen_bench.reporting.tablebase import DECIMALS, Table, round_value, status
 
 __all__ = ["table_a1"]
 
-_PARAM_ORDER = ("latent_dim", "lam", "lambda", "lr", "dropout")
+_PARAM_ORDER = ("latent_dim", "lam", "lambda", "lr", "dropout", "refit_epochs")
 _PARAM_LABELS = {"latent_dim": ("D_z", r"$D_z$"), "lam": ("λ", r"$\lambda$"),
                  "lambda": ("λ", r"$\lambda$"), "lr": ("α", r"$\alpha$"),
-                 "dropout": ("p_dropout", r"$p_{dropout}$")}
+                 "dropout": ("p_dropout", r"$p_{dropout}$"), "refit_epochs": ("epochs", "epochs")}
 _ROLE_ORDER = ("", "mtl", "rwae", "classifier")
 
 
@@ -50,6 +50,17 @@ def _params_from_trials(trials: pd.DataFrame) -> dict[str, dict[str, Any]]:
         out[str(role)] = {c[len("param_"):]: best[c] for c in group.columns
                           if c.startswith("param_") and pd.notna(best[c])}
     return out
+
+
+def _refit_epochs(record: Any, role: str) -> str | None:
+    """The epochs the refit of ``role`` trained (record.json ``refit_epochs``, issue 24), e.g. ``"7 (search)"``."""
+    per_role = (record or {}).get("refit_epochs") if isinstance(record, dict) else None
+    if not isinstance(per_role, dict):
+        return None
+    info = per_role.get(role) or (per_role.get("mtl") if role == "rwae" else None)
+    if not isinstance(info, dict) or info.get("epochs") is None:
+        return None
+    return f"{int(info['epochs'])} ({info.get('mode', 'search')})"
 
 
 def _domain_text(spec: Any) -> str:
@@ -140,6 +151,12 @@ def table_a1(records: pd.DataFrame, trials: pd.DataFrame, configs: pd.DataFrame,
             params = _roles(rec["best_params"]) or _params_from_trials(
                 trials[trials["cell_id"] == cid] if not trials.empty else trials)
             for role, values in params.items():
+                epochs = _refit_epochs(rec["record"], role)
+                if epochs is not None:
+                    names.add("refit_epochs")
+                    shown = roles.setdefault(role, {}).setdefault("refit_epochs", [])
+                    if epochs not in shown:
+                        shown.append(epochs)
                 for pname, value in values.items():
                     names.add(pname)
                     shown = roles.setdefault(role, {}).setdefault(pname, [])
@@ -187,7 +204,10 @@ def table_a1(records: pd.DataFrame, trials: pd.DataFrame, configs: pd.DataFrame,
     return Table(name=f"table_A_1{table_suffix(data, several)}", title=f"Table A.1: hyper-parameters{where}",
                  caption="Hyper-parameters chosen by the random search per configuration and role "
                          "(cf. thesis Table A.1), below their search domains; D_z latent size, λ "
-                         "regularisation weight, α learning rate, p_dropout dropout probability.",
+                         "regularisation weight, α learning rate, p_dropout dropout probability"
+                         + ("; epochs: how long the refit trained (tuning.refit_epochs: search = the "
+                            "chosen trial's median validation-best epoch, full = every epoch)."
+                            if "refit_epochs" in pnames else "."),
                  data=pd.DataFrame(rows_data), text=text, bold=bold, latex_columns=tex_cols,
                  n_label_columns=len(label_cols), spans=spans)
 

@@ -1,0 +1,107 @@
+"""Network variants against the linear baseline: ``model.input`` x ``tuning.refit_epochs`` over seeds.
+
+``python -m regen_bench.bench nets run [options]`` runs one cell per (model, variant, seed)
+(``python -m regen_bench`` subprocesses, one at a time, under ``--root``; a finished cell is
+skipped, so an interrupted run resumes); ``python -m regen_bench.bench nets table --root DIR``
+prints the accuracy of the NN classification (Table 4.3, mean +- sample std over seeds) beside
+the linear and majority baselines of the same runs and how many seeds beat the linear baseline.
+
+Options of ``run``: ``--data`` (a conf/data name), ``--models`` (comma list, default
+``cl,mtl_rwae``), ``--seeds`` (``0-4`` or ``0,2``), ``--inputs`` (default
+``absolute,displacement``), ``--refits`` (default ``search,full``), ``--segmentation`` (default
+``noseg``), then any further Hydra overrides (e.g. ``profile=thesis profile.epochs=100``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["main", "collect_table", "format_table"]
+
+log = logging.getLogger(__name__)
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def _run(args, extra: list[str]) -> int:
+    root = Path(args.root)
+    failed = 0
+    for model in args.models.split(","):
+        for inp in args.inputs.split(","):
+            for refit in args.refits.split(","):
+                for seed in _seeds(args.seeds):
+                    sweep = f"{args.data}-{inp}-{refit}-s{seed}"
+                    cmd = [sys.executable, "-m", "regen_bench", f"data={args.data}", f"model={model}",
+                           f"segmentation={args.segmentation}", f"seed={seed}", f"model.input={inp}",
+                           f"tuning.refit_epochs={refit}", f"paths.results={root / 'results'}",
+                           f"paths.sweeps={root / 'sweeps'}", f"sweep_name={sweep}", "progress=false", *extra]
+                    log.info("%s", " ".join(cmd[1:]))
+                    rc = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}).returncode
+                    failed += rc != 0
+    return 1 if failed else 0
+
+
+def collect_table(root: str | Path) -> pd.DataFrame:
+    """One row per (data, model, input, refit): NN / linear / majority accuracy over seeds."""
+    rows = []
+    for path in sorted(Path(root).glob("results/*/*/metrics.csv")):
+        sweep = path.parent.parent.name
+        data, inp, refit, seed = sweep.rsplit("-", 3)
+        m = pd.read_csv(path, dtype={"table": str})
+        m = m[(m["table"] == "4.3") & (m["metric"] == "accuracy")]
+        acc = {c: float(v) for c, v in zip(m["classification"], m["value"])}
+        rows.append({"data": data, "model": path.parent.name, "input": inp, "refit": refit,
+                     "seed": int(seed[1:]), "nn": acc.get("nn"), "linear": acc.get("linear"),
+                     "majority": acc.get("majority")})
+    return pd.DataFrame(rows)
+
+
+def format_table(frame: pd.DataFrame) -> str:
+    """Markdown: accuracy mean +- std over seeds of the NN and the baselines, seeds beating linear."""
+    def ms(v):
+        v = np.asarray(v, dtype=float)
+        return f"{v.mean():.3f} ± {v.std(ddof=1):.3f}" if v.size > 1 else f"{v.mean():.3f}"
+
+    lines = ["| data | model | model.input | refit_epochs | seeds | NN accuracy | linear | majority | NN > linear |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for (data, model, inp, refit), g in frame.groupby(["data", "model", "input", "refit"], sort=True):
+        g = g.sort_values("seed")
+        wins = int((g["nn"] > g["linear"]).sum())
+        seeds = ",".join(str(s) for s in g["seed"])
+        lines.append(f"| {data} | {model} | {inp} | {refit} | {seeds} | {ms(g['nn'])} | {ms(g['linear'])} | "
+                     f"{ms(g['majority'])} | {wins}/{len(g)} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="python -m regen_bench.bench nets")
+    parser.add_argument("command", choices=("run", "table"))
+    parser.add_argument("--root", default="sweeps/bench-nets")
+    parser.add_argument("--data", default="synthetic")
+    parser.add_argument("--models", default="cl,mtl_rwae")
+    parser.add_argument("--seeds", default="0-4")
+    parser.add_argument("--inputs", default="absolute,displacement")
+    parser.add_argument("--refits", default="search,full")
+    parser.add_argument("--segmentation", default="noseg")
+    args, extra = parser.parse_known_args(argv)
+    if args.command == "run":
+        return _run(args, extra)
+    frame = collect_table(args.root)
+    if frame.empty:
+        log.error("%s: no finished cells (results/*/*/metrics.csv)", args.root)
+        return 1
+    sys.stdout.write(format_table(frame) + "\n")
+    return 0
