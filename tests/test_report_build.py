@@ -17,7 +17,8 @@ CONFIGS = [(m, s) for m in ("mtl_rwae", "rwae_cl", "cl") for s in ("seg", "segw"
 FAILED = ("transformer_cl", "seg")
 TABLES = ("table_4_3", "table_4_4", "table_A_1", "bip_basis", "thesis_comparison")
 FIGURES = ("fig_4_7_confusion", "fig_4_2_class_distribution", "fig_3_2_zcv", "fig_training_curves",
-           "fig_bip_time") + tuple(f"examples_{m}_{s}" for m, s in CONFIGS)
+           "fig_bip_time") + tuple(f"examples_{m}_{s}" for m, s in CONFIGS) \
+    + tuple(f"fig_learning_{m}_{s}" for m, s in CONFIGS)  # one learning-curve figure per cell
 
 
 @pytest.fixture(scope="module")
