@@ -166,6 +166,15 @@ def search_batched(spec: CellSpec) -> bool:
     return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
 
 
+def _with_refit(spec: CellSpec, mode: str) -> CellSpec:
+    """``spec`` with ``tuning.refit_epochs=mode``."""
+    import dataclasses
+
+    config = dict(spec.extra.get("config") or {})
+    config["tuning"] = {**(config.get("tuning") or {}), "refit_epochs": mode}
+    return dataclasses.replace(spec, extra={**spec.extra, "config": config})
+
+
 def refit_mode(spec: CellSpec) -> str:
     """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
     return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
@@ -337,12 +346,14 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
+    # the trials do not depend on tuning.refit_epochs: both refits read one Optuna study
+    study_name = search_key(_with_refit(spec, "full"), role, data_key, prep.fingerprint, fits.agent_dofs)
     space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-        study = _run_trials(fits, storage, key, space, batched)
+        study = _run_trials(fits, storage, study_name, space, batched)
         trials = _collect_trials(study, role, spec.n_folds)
         done = [t for t in trials if t["state"] == "COMPLETE"]
         if not done:
@@ -351,6 +362,9 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
         best = min(done, key=lambda t: (t["value"], t["trial"]))
         refit = {"mode": refit_mode(spec), "best_epochs": best.get("best_epochs", []),
                  "epochs": refit_epoch_count(best.get("best_epochs", []), spec.epochs, refit_mode(spec))}
+        if refit["mode"] == "search" and not any(e is not None for e in refit["best_epochs"]):
+            log.warning("%s: the chosen trial recorded no best epochs (a study from before "
+                        "tuning.refit_epochs); the refit trains all %d epochs", role, spec.epochs)
         fits.epochs = refit["epochs"]
         log.info("%s refit: %d epochs (tuning.refit_epochs=%s; the chosen trial's best epochs %s)", role,
                  refit["epochs"], refit["mode"], refit["best_epochs"])

@@ -55,30 +55,33 @@ def _tiny_spec(tmp_path, *overrides):
                                                    *overrides])))
 
 
-@pytest.mark.parametrize("mode", ["search", "full"])
-def test_the_search_stage_refits_for_the_chosen_trials_median_best_epoch(tmp_path, mode):
+def test_the_search_stage_refits_for_the_chosen_trials_median_best_epoch(tmp_path):
     from regen_bench.cache import StageCache
     from regen_bench.cell import load_prepared, open_cell_storage
     from regen_bench.nets import limit_threads
     from regen_bench.stages import load_search, run_search_stage
 
     limit_threads(1)
-    spec = _tiny_spec(tmp_path, f"tuning.refit_epochs={mode}", "tuning.space.lr.low=0.05")
-    _, prep, data_key = load_prepared(spec)
-    hit, _ = run_search_stage(StageCache(tmp_path / "cache"), spec, "classifier", prep, data_key,
-                              open_cell_storage(spec))
-    _, meta = load_search(hit)
-    best = meta["best"]
-    assert len(best["best_epochs"]) == spec.n_folds and all(0 <= e < 6 for e in best["best_epochs"])
-    # every trial x fold's curves, both splits, with the validation-best epoch where they say it is
-    for t in meta["trials"]:
-        for f, e in enumerate(t["best_epochs"]):
-            rows = [h for h in meta["search_history"] if h["trial"] == t["trial"] and h["fold"] == f]
-            assert {h["split"] for h in rows} == {"train", "val"} and len(rows) == 12
-            assert best_epoch(rows) == e
-    expected = int(np.floor(np.median(best["best_epochs"]) + 0.5)) + 1 if mode == "search" else 6
-    assert meta["refit_epochs"] == {"mode": mode, "best_epochs": best["best_epochs"], "epochs": expected}
-    assert len(meta["history"]) == expected  # the refit's training rows, one per epoch it trained
+    metas = {}
+    for mode in ("search", "full"):  # one storage: the full refit reuses the search's trials
+        spec = _tiny_spec(tmp_path, f"tuning.refit_epochs={mode}", "tuning.space.lr.low=0.05")
+        _, prep, data_key = load_prepared(spec)
+        storage = open_cell_storage(spec)
+        hit, _ = run_search_stage(StageCache(tmp_path / "cache"), spec, "classifier", prep, data_key, storage)
+        metas[mode] = meta = load_search(hit)[1]
+        best = meta["best"]
+        assert len(best["best_epochs"]) == spec.n_folds and all(0 <= e < 6 for e in best["best_epochs"])
+        # every trial x fold's curves, both splits, with the validation-best epoch where they say it is
+        for t in meta["trials"]:
+            for f, e in enumerate(t["best_epochs"]):
+                rows = [h for h in meta["search_history"] if h["trial"] == t["trial"] and h["fold"] == f]
+                assert {h["split"] for h in rows} == {"train", "val"} and len(rows) == 12
+                assert best_epoch(rows) == e
+        expected = int(np.floor(np.median(best["best_epochs"]) + 0.5)) + 1 if mode == "search" else 6
+        assert meta["refit_epochs"] == {"mode": mode, "best_epochs": best["best_epochs"], "epochs": expected}
+        assert len(meta["history"]) == expected  # the refit's training rows, one per epoch it trained
+    assert metas["search"]["trials"] == metas["full"]["trials"]
+    assert len(storage.get_all_studies()) == 1
 
 
 def test_refit_epochs_full_keeps_the_keys_it_had():
