@@ -319,20 +319,6 @@ def _collect_trials(study, role: str, n_folds: int) -> list[dict]:
     return trials
 
 
-def _search_history(study, role: str, n_folds: int) -> list[dict]:
-    """history rows ``{role, trial, fold, epoch, split, loss, recon, mmd, cel}`` of every trial x fold."""
-    from regen_bench.tuning.refit import expand_history
-
-    rows = []
-    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
-        if t.state.name != "COMPLETE" or "trial_index" not in t.user_attrs:
-            continue
-        for f in range(n_folds):
-            for h in expand_history(t.user_attrs.get(f"history_{f}")):
-                rows.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "fold": f, **h})
-    return rows
-
-
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
                      storage) -> tuple[Any, str]:
     """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key).
@@ -342,7 +328,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
     """
     from regen_bench.nets import save_model
     from regen_bench.tuning import parse_space
-    from regen_bench.tuning.refit import loss_shares, refit_epoch_count
+    from regen_bench.tuning.refit import loss_shares, refit_epoch_count, search_history
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
@@ -381,7 +367,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
                 shares.append({"seed": s, **loss_shares(res.history, float(best["params"].get("lam", 1.0)))})
         save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories,
                                               "refit_epochs": refit, "loss_shares": shares,
-                                              "search_history": _search_history(study, role, spec.n_folds)})
+                                              "search_history": search_history(study, role, spec.n_folds)})
         return {"best_params": best["params"], "best_value": best["value"],
                 "seconds": time.perf_counter() - t0}
 

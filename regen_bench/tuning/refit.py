@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 __all__ = ["REFIT_EPOCHS", "best_epoch", "refit_epoch_count", "compact_history", "expand_history",
-           "loss_shares"]
+           "search_history", "loss_shares"]
 
 REFIT_EPOCHS = ("search", "full")
 _TERMS = ("loss", "recon", "mmd", "cel")
@@ -71,6 +71,19 @@ def expand_history(compact: dict) -> list[dict]:
             rows.append({"epoch": e, "split": split,
                          **{k: (math.nan if terms.get(k) is None or terms[k][e] is None else terms[k][e])
                             for k in _TERMS}})
+    return rows
+
+
+def search_history(study, role: str, n_folds: int) -> list[dict]:
+    """History rows ``{role, trial, fold, epoch, split, loss, recon, mmd, cel}`` of every complete
+    trial x fold of an Optuna study (from the ``history_<fold>`` attributes)."""
+    rows = []
+    for t in sorted(study.get_trials(deepcopy=False), key=lambda t: t.number):
+        if t.state.name != "COMPLETE" or "trial_index" not in t.user_attrs:
+            continue
+        for f in range(n_folds):
+            for h in expand_history(t.user_attrs.get(f"history_{f}")):
+                rows.append({"role": role, "trial": int(t.user_attrs["trial_index"]), "fold": f, **h})
     return rows
 
 
