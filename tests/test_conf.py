@@ -157,6 +157,17 @@ def test_thesis_settings_are_defaults_and_variants_one_override_away():
     assert _strip_hydra(_compose(["model.agent_layers=always"])).model.agent_layers == "always"
     # learning rate: uniform by default, log-uniform as tuning=log_lr
     assert _strip_hydra(_compose(["tuning=log_lr"])).tuning.space.lr.log is True
+    # networks read the pose (thesis); the displacement since the first frame is model.input=displacement
+    from regen_bench.stages import model_input, refit_mode
+    assert model_input(spec) == "absolute"
+    assert model_input(spec_from_config(_strip_hydra(_compose(["model.input=displacement"])))) == "displacement"
+    with pytest.raises(ValueError, match="model.input"):
+        spec_from_config(_strip_hydra(_compose(["model.input=relative"])))
+    # the refit stops where the search did (Table A.1 note); tuning.refit_epochs=full trains to the end
+    assert refit_mode(spec) == "search" == refit_mode(spec_from_config(_strip_hydra(_compose(["tuning=log_lr"]))))
+    assert refit_mode(spec_from_config(_strip_hydra(_compose(["tuning.refit_epochs=full"])))) == "full"
+    with pytest.raises(ValueError, match="tuning.refit_epochs"):
+        spec_from_config(_strip_hydra(_compose(["tuning.refit_epochs=last"])))
     # the classifier's trials carry only what it reads
     assert sorted(role_space(spec, "classifier")) == ["dropout", "lr"]
     assert sorted(role_space(spec, "mtl")) == ["dropout", "lam", "latent_dim", "lr"]
