@@ -15,7 +15,7 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
     Table ``"4.3"`` rows have classification ``"nn"``; table ``"4.4"`` rows
     have classification ``"optimal"`` or ``"nn"``.
 ``per_class.csv``   ``cell, seed, class, precision, recall, f1, support``
-``trials.csv``      ``cell, role, trial, state, value, param_*, fold_*``
+``trials.csv``      ``cell, role, trial, state, value, param_*, fold_*, best_epoch_*`` (validation-best epoch per fold)
 ``confusion.csv``   ``cell, seed, true, pred, value`` (rows normalised to 1)
 ``history.csv``     ``cell, seed, role, epoch, split, loss, recon, mmd, cel, stage, trial, fold``
     (per epoch and split ``train``/``val``; ``stage`` ``refit``: a refit seed's curve, ``search``: a
