@@ -170,9 +170,18 @@ def _write_cell(cell_dir: Path, *, sweep: str, cell: str, data: str, model: str,
                     recon = loss * 0.6 if role != "classifier" else np.nan
                     mmd = loss * 0.1 if role != "classifier" else np.nan
                     cel = loss * 0.3 if role != "rwae" else np.nan
-                    history.append((cell, seed, role, epoch, split, loss, recon, mmd, cel))
+                    history.append((cell, seed, role, epoch, split, loss, recon, mmd, cel, "refit", None, None))
+    for role in roles:  # the search's trial x fold curves (records since issue 24)
+        for trial in range(2):
+            for fold in range(2):
+                for epoch in range(30):
+                    for split, bias in (("train", 0.0), ("val", 0.1 + 0.002 * (epoch - 15) ** 2)):
+                        loss = 1.5 * np.exp(-epoch / 8) + 0.3 + bias + rng.normal(0, 0.02)
+                        parts = [loss * 0.6 if role != "classifier" else np.nan,
+                                 loss * 0.1 if role != "classifier" else np.nan, loss * 0.3 if role != "rwae" else np.nan]
+                        history.append((cell, None, role, epoch, split, loss, *parts, "search", trial, fold))
     write_csv(cell_dir / "history.csv", pd.DataFrame(history, columns=[
-        "cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]))
+        "cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel", "stage", "trial", "fold"]))
 
     dist = [(cell, "interaction", c, int(v)) for c, v in
             zip(INTERACTIONS, np.random.default_rng(7).integers(900, 1200, len(INTERACTIONS)))]

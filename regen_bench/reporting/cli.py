@@ -171,7 +171,9 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
 
 
 def _add_learning_curves(report: _Report, results: Results, configs, sfx: str, on: str, section: str) -> None:
-    """One learning-curve figure per cell (:mod:`regen_bench.reporting.figures_learning`)."""
+    """One learning-curve figure per cell (:mod:`regen_bench.reporting.figures_learning`) whose record has
+    the search's curves; records written before them have the refits' curves only, in the training-curves
+    figure (learning_curve_figure draws them too, but a figure per old cell would only repeat it)."""
     from regen_bench.reporting.collect import config_label
     from regen_bench.reporting.figures_learning import learning_curve_figure
 
@@ -179,6 +181,8 @@ def _add_learning_curves(report: _Report, results: Results, configs, sfx: str, o
     for _, cfg in configs.iterrows():
         for cid in sorted(cfg["cell_ids"]):
             rows = hist[hist["cell_id"] == cid] if not hist.empty else hist
+            if rows.empty or "stage" not in rows or not (rows["stage"] == "search").any():
+                continue
             label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
             title = f"{label}: {cid}" if len(cfg["cell_ids"]) > 1 else label
             stem = f"fig_learning_{_config_slug(cfg)}{'_' + _slug(cid) if len(cfg['cell_ids']) > 1 else ''}{sfx}"
