@@ -42,3 +42,25 @@ def test_naive_and_fast_variants_agree_on_the_loss_without_randomness():
         naive = bench_train._naive_loss(step_model, x, mask, y)
     for k in ("recon", "cel"):
         torch.testing.assert_close(naive[k], fast[k], atol=1e-5, rtol=1e-5)
+
+
+def test_bench_nets_table_puts_the_linear_baseline_beside_each_variant(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from regen_bench.bench.nets import collect_table, format_table
+
+    for seed, (nn, linear) in enumerate([(0.8, 0.7), (0.6, 0.7)]):
+        cell = tmp_path / "results" / f"synthetic-displacement-search-s{seed}" / "cl-noseg"
+        cell.mkdir(parents=True)
+        rows = [("4.3", c, "accuracy", v) for c, v in (("nn", nn), ("linear", linear), ("majority", 0.3))]
+        rows.append(("4.4", "nn", "accuracy", 9.0))  # another table's row is not read
+        pd.DataFrame(rows, columns=["table", "classification", "metric", "value"]).to_csv(cell / "metrics.csv")
+        (cell / "record.json").write_text(json.dumps({"refit_epochs": {"classifier": {"epochs": 5 + seed}}}))
+    frame = collect_table(tmp_path)
+    assert frame[["input", "refit", "seed", "epochs"]].values.tolist() == [["displacement", "search", 0, 5],
+                                                                           ["displacement", "search", 1, 6]]
+    line = format_table(frame).splitlines()[-1]
+    assert line == ("| synthetic | cl-noseg | displacement | search | 0,1 | 5/6 | 0.700 ± 0.141 | 0.700 ± 0.000 "
+                    "| 0.300 ± 0.000 | 1/2 |")

@@ -4,7 +4,8 @@
 (``python -m regen_bench`` subprocesses, one at a time, under ``--root``; a finished cell is
 skipped, so an interrupted run resumes); ``python -m regen_bench.bench nets table --root DIR``
 prints the accuracy of the NN classification (Table 4.3, mean +- sample std over seeds) beside
-the linear and majority baselines of the same runs and how many seeds beat the linear baseline.
+the linear and majority baselines of the same runs, how many seeds beat the linear baseline and
+the epochs each seed's refit trained (``record.json`` ``refit_epochs``).
 
 Options of ``run``: ``--data`` (a conf/data name), ``--models`` (comma list, default
 ``cl,mtl_rwae``), ``--seeds`` (``0-4`` or ``0,2``), ``--inputs`` (default
@@ -15,6 +16,7 @@ Options of ``run``: ``--data`` (a conf/data name), ``--models`` (comma list, def
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import subprocess
@@ -63,9 +65,11 @@ def collect_table(root: str | Path) -> pd.DataFrame:
         m = pd.read_csv(path, dtype={"table": str})
         m = m[(m["table"] == "4.3") & (m["metric"] == "accuracy")]
         acc = {c: float(v) for c, v in zip(m["classification"], m["value"])}
+        record = json.loads((path.parent / "record.json").read_text())
+        epochs = [v["epochs"] for v in (record.get("refit_epochs") or {}).values() if isinstance(v, dict)]
         rows.append({"data": data, "model": path.parent.name, "input": inp, "refit": refit,
                      "seed": int(seed[1:]), "nn": acc.get("nn"), "linear": acc.get("linear"),
-                     "majority": acc.get("majority")})
+                     "majority": acc.get("majority"), "epochs": max(epochs) if epochs else np.nan})
     return pd.DataFrame(rows)
 
 
@@ -75,14 +79,15 @@ def format_table(frame: pd.DataFrame) -> str:
         v = np.asarray(v, dtype=float)
         return f"{v.mean():.3f} ± {v.std(ddof=1):.3f}" if v.size > 1 else f"{v.mean():.3f}"
 
-    lines = ["| data | model | model.input | refit_epochs | seeds | NN accuracy | linear | majority | NN > linear |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| data | model | model.input | refit_epochs | seeds | refit epochs | NN accuracy | linear | majority "
+             "| NN > linear |", "|---|---|---|---|---|---|---|---|---|---|"]
     for (data, model, inp, refit), g in frame.groupby(["data", "model", "input", "refit"], sort=True):
         g = g.sort_values("seed")
         wins = int((g["nn"] > g["linear"]).sum())
         seeds = ",".join(str(s) for s in g["seed"])
-        lines.append(f"| {data} | {model} | {inp} | {refit} | {seeds} | {ms(g['nn'])} | {ms(g['linear'])} | "
-                     f"{ms(g['majority'])} | {wins}/{len(g)} |")
+        epochs = "/".join(str(int(e)) for e in g["epochs"] if e == e)
+        lines.append(f"| {data} | {model} | {inp} | {refit} | {seeds} | {epochs} | {ms(g['nn'])} | "
+                     f"{ms(g['linear'])} | {ms(g['majority'])} | {wins}/{len(g)} |")
     return "\n".join(lines)
 
 
