@@ -17,8 +17,8 @@ import numpy as np
 from regen_bench.baseline_stage import (baseline_metric_rows, baseline_recording_rows, basis_rows,
                                        run_baselines_stage)
 from regen_bench.nets.agents import CONTROLLED, OBSERVED
-from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, run_library_stage,
-                                run_search_stage, search_key)
+from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, model_input,
+                                run_library_stage, run_search_stage, search_key)
 
 __all__ = ["DATA_META_KEYS", "outer_plan", "load_prepared", "subsample_recordings", "open_cell_storage",
            "compute_cell"]
@@ -121,26 +121,27 @@ def _perception_for_seed(spec: CellSpec, searches: dict, s: int, data_key: str, 
     """(perception, nets by role, representation key) of refit seed ``s``."""
     from regen_bench.pipeline import MtlPerception, RawPerception, SeparatePerception
 
-    kind = spec.model_kind
+    kind, mode = spec.model_kind, model_input(spec)
     agents = model_agent_dofs(spec, prep)
     if kind == "mtl_rwae":
         net = searches["mtl"][0][s]
-        return MtlPerception(net), {"rwae": net}, f"{search_key(spec, 'mtl', data_key, prep.fingerprint, agents)}/s{s}"
+        return (MtlPerception(net, mode), {"rwae": net},
+                f"{search_key(spec, 'mtl', data_key, prep.fingerprint, agents)}/s{s}")
     if kind == "rwae_cl":
         rwae, clf = searches["rwae"][0][s], searches["classifier"][0][s]
-        return (SeparatePerception(rwae, clf), {"rwae": rwae, "classifier": clf},
+        return (SeparatePerception(rwae, clf, mode), {"rwae": rwae, "classifier": clf},
                 f"{search_key(spec, 'rwae', data_key, prep.fingerprint, agents)}/s{s}")
     clf = searches["classifier"][0][s]
-    return RawPerception(clf), {"classifier": clf}, "raw"
+    return RawPerception(clf, mode), {"classifier": clf}, "raw"
 
 
-def _representations(nets: dict, prep):
+def _representations(perception, nets: dict, prep):
     """Per-recording (observed, controlled) trajectories the BIPs see: latent, or raw for CL only."""
     if "rwae" not in nets:
         return list(prep.observed), list(prep.controlled)
-    enc = nets["rwae"]  # each agent through its own input layer (a shared RWAE ignores the id)
-    return ([enc.encode(x, agent=OBSERVED).astype(np.float64) for x in prep.observed],
-            [enc.encode(x, agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
+    enc, net_input = nets["rwae"], perception.network_input  # model.input, each agent from its own x_0
+    return ([enc.encode(net_input(x), agent=OBSERVED).astype(np.float64) for x in prep.observed],
+            [enc.encode(net_input(x), agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
 
 
 def _classification_recording_rows(spec, s, perception, prep, test) -> list[dict]:
@@ -159,7 +160,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
 
     perception, nets, rep_key = _perception_for_seed(spec, searches, s, data_key, prep)
-    obs_rep, ctl_rep = _representations(nets, prep)
+    obs_rep, ctl_rep = _representations(perception, nets, prep)
     lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
@@ -167,7 +168,8 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     rows["basis"].extend(basis_rows(spec, s, library))
     pipe = ReGenPipeline(perception, library, gate, prep.norm_observed, prep.norm_controlled)
     save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
-                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
+                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate,
+                  input_mode=perception.input_mode)
     test = list(prep.test_idx)
     for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
         rows[name].extend(part)
@@ -181,7 +183,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
 
 def _compute_fold(spec: CellSpec, fold: int, cache, storage, job_dir: Path, fixed: dict | None = None) -> dict:
     """Every stage of one outer fold (the whole cell when there is one split): its dataset,
-    prepared data, searches, stage rows, record rows and examples. fixed: ``{role: params}`` to
+    prepared data, searches, stage rows, record rows and examples. fixed: ``{role: (params, best epochs)}`` to
     refit without a search (``evaluation.outer_search=first``)."""
     from regen_bench.tracking.cell_record import select_examples
 
@@ -191,7 +193,8 @@ def _compute_fold(spec: CellSpec, fold: int, cache, storage, job_dir: Path, fixe
     searches = {}
     for role in _ROLES[spec.model_kind]:
         hit, key = run_search_stage(cache, spec, role, prep, data_key, storage,
-                                    fixed_params=None if fixed is None else fixed[role])
+                                    fixed_params=None if fixed is None else fixed[role][0],
+                                    fixed_epochs=None if fixed is None else fixed[role][1])
         models, meta = load_search(hit)
         searches[role] = (models, meta, hit)
         stages.append(_stage_row(role, key, hit))
@@ -231,7 +234,8 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         for k in range(n_outer):  # each fold a cell of its own in the cache: a rerun resumes per fold
             folds.append(_compute_fold(spec, k, cache, storage, job_dir / f"fold{k}", fixed))
             if search_mode == "first" and k == 0:
-                fixed = {role: dict(meta["best"]["params"]) for role, (_, meta, _) in folds[0]["searches"].items()}
+                fixed = {role: (dict(meta["best"]["params"]), meta["best"].get("best_epochs", []))
+                         for role, (_, meta, _) in folds[0]["searches"].items()}
         write_kfold_record(spec, out, folds, search_mode, time.perf_counter() - t_start)
         _write_basis(out, [{**r, "fold": k} for k, f in enumerate(folds) for r in f["rows"]["basis"]])
         stages = [st for f in folds for st in f["stages"]]

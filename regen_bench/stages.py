@@ -30,7 +30,7 @@ import numpy as np
 
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
 
-__all__ = ["CellSpec", "derive_seed", "sequences_for", "run_search_stage", "run_library_stage",
+__all__ = ["CellSpec", "derive_seed", "sequences_for", "model_input", "refit_mode", "run_search_stage", "run_library_stage",
            "search_batched", "model_agent_dofs", "STAGE_VERSIONS"]
 
 log = logging.getLogger(__name__)
@@ -92,25 +92,36 @@ def derive_seed(seed: int, *parts) -> int:
     return int(np.random.SeedSequence(words).generate_state(1)[0] % (2**31 - 1))
 
 
-def sequences_for(prep, idx, both_agents: bool):
-    """Per-recording normalised sequences, targets and agent ids (0 observed, 1 controlled).
+def sequences_for(prep, idx, both_agents: bool, input_mode: str = "absolute"):
+    """Per-recording network inputs, targets and agent ids (0 observed, 1 controlled).
 
     both_agents: the shared encoder is trained on the observed AND the
     controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
-    Returns (list of ``(T_i, D_a)``, list of ``(T_i,)``, list of agent ids).
+    input_mode: ``model.input`` (:func:`regen_bench.nets.inputs.transform_input`, per agent and recording).
+    Returns (list of ``(T_i, D_a')``, list of ``(T_i,)``, list of agent ids).
     """
+    from regen_bench.nets.inputs import transform_input
+
     agents = (0, 1) if both_agents else (0,)  # per recording: observed, then controlled
-    xs = [(prep.observed, prep.controlled)[a][i] for i in idx for a in agents]
+    xs = [transform_input((prep.observed, prep.controlled)[a][i], input_mode) for i in idx for a in agents]
     return xs, [prep.targets[i] for i in idx for _ in agents], [a for _ in idx for a in agents]
 
 
 def model_agent_dofs(spec: CellSpec, prep) -> tuple[int, int] | None:
     """``model.agent_layers`` on the prepared data: RWAE per-agent DOFs (D_o, D_c), or None (shared; CL)."""
     from regen_bench.nets.agents import resolve_agent_dofs
+    from regen_bench.nets.inputs import input_width
     if spec.model_kind not in ("mtl_rwae", "rwae_cl"):
         return None
     mode = ((spec.extra.get("config") or {}).get("model") or {}).get("agent_layers", "auto")
-    return resolve_agent_dofs(str(mode), prep.observed[0].shape[1], prep.controlled[0].shape[1])
+    width = input_width(prep.observed[0].shape[1], model_input(spec)), input_width(prep.controlled[0].shape[1],
+                                                                                   model_input(spec))
+    return resolve_agent_dofs(str(mode), *width)
+
+
+def model_input(spec: CellSpec) -> str:
+    """``model.input`` (default ``absolute``, the thesis): what every network reads of a frame."""
+    return str(((spec.extra.get("config") or {}).get("model") or {}).get("input", "absolute"))
 
 
 def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
@@ -120,6 +131,10 @@ def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
            "device": "cpu" if spec.device == "cpu" else "accel"}
     if role != "rwae":
         cfg["setting"] = spec.setting
+    if model_input(spec) != "absolute":  # only when it changes the nets: thesis keys stay as they were
+        cfg["input"] = model_input(spec)
+    if refit_mode(spec) != "full":  # full: the refit as it was, under the keys it had
+        cfg["refit_epochs"] = refit_mode(spec)
     if role in ("rwae", "mtl"):
         cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
         if agent_dofs is not None:  # only when it changes the model: shared-layer keys stay as they were
@@ -152,6 +167,20 @@ def search_batched(spec: CellSpec) -> bool:
     return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
 
 
+def _with_refit(spec: CellSpec, mode: str) -> CellSpec:
+    """``spec`` with ``tuning.refit_epochs=mode``."""
+    import dataclasses
+
+    config = dict(spec.extra.get("config") or {})
+    config["tuning"] = {**(config.get("tuning") or {}), "refit_epochs": mode}
+    return dataclasses.replace(spec, extra={**spec.extra, "config": config})
+
+
+def refit_mode(spec: CellSpec) -> str:
+    """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
+    return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
+
+
 class _SearchFits:
     """The fits of one role's search: training sets per fold, parameters, seeds, trainers."""
 
@@ -161,6 +190,7 @@ class _SearchFits:
         self.weights = np.asarray(prep.class_weights, dtype=np.float64)
         self.both = role in ("rwae", "mtl")
         self.agent_dofs = model_agent_dofs(spec, prep) if self.both else None
+        self.epochs = spec.epochs  # the refit's may be fewer (tuning.refit_epochs=search)
         self._sets: dict = {}
 
     def sequence_set(self, idx):
@@ -171,7 +201,7 @@ class _SearchFits:
             return None
         key = tuple(int(i) for i in idx)
         if key not in self._sets:
-            xs, ys, agents = sequences_for(self.prep, idx, self.both)
+            xs, ys, agents = sequences_for(self.prep, idx, self.both, model_input(self.spec))
             self._sets[key] = SequenceSet.from_sequences(xs, ys, None if self.agent_dofs is None else agents)
         return self._sets[key]
 
@@ -188,7 +218,7 @@ class _SearchFits:
         from regen_bench.nets import TrainConfig
 
         sp = self.spec
-        return TrainConfig(epochs=sp.epochs, batch_size=sp.batch_size, patience=sp.patience,
+        return TrainConfig(epochs=self.epochs, batch_size=sp.batch_size, patience=sp.patience,
                            seed=seed, device=sp.device, progress=bool(sp.extra.get("progress", False)),
                            desc=desc)
 
@@ -215,14 +245,19 @@ class _SearchFits:
                  f"{role} trial {trial_index} fold {f}") for f, (tr, va) in enumerate(self.prep.folds)]
 
     def trial_outcome(self, results, trial_index: int) -> dict:
-        """Fold results -> the objective's outcome (the first failing fold fails the trial)."""
-        scores = []
+        """Fold results -> the objective's outcome (the first failing fold fails the trial); its attrs
+        hold each fold's validation-best epoch and learning curves (:mod:`regen_bench.tuning.refit`)."""
+        from regen_bench.tuning.refit import compact_history
+
+        scores, attrs = [], {}
         for f, res in enumerate(results):
             if res.status != "done":
                 return {"value": None, "folds": scores, "reason": f"fold {f}: {res.reason}"}
             scores.append(float(res.best_val_loss))
+            attrs[f"best_epoch_{f}"] = int(res.best_epoch)
+            attrs[f"history_{f}"] = compact_history(res.history)
             log.info("%s trial %d fold %d: val loss %.5f", self.role, trial_index, f, res.best_val_loss)
-        return {"value": float(np.mean(scores)), "folds": scores}
+        return {"value": float(np.mean(scores)), "folds": scores, "attrs": attrs}
 
 
 def _run_trials(fits: _SearchFits, storage, key: str, space, batched: bool):
@@ -279,56 +314,77 @@ def _collect_trials(study, role: str, n_folds: int) -> list[dict]:
                        "value": t.value, "reason": t.user_attrs.get("reason", ""),
                        "params": t.user_attrs.get("params_json", {}),
                        "folds": [t.user_attrs[f"fold_{i}"] for i in range(n_folds)
-                                 if f"fold_{i}" in t.user_attrs]})
+                                 if f"fold_{i}" in t.user_attrs],
+                       "best_epochs": [t.user_attrs.get(f"best_epoch_{i}") for i in range(n_folds)
+                                       if f"fold_{i}" in t.user_attrs]})
     return trials
 
 
-def _search_best(fits: _SearchFits, storage, key: str, space, batched: bool, fixed_params) -> tuple[list, dict]:
-    """(trials, best trial) of a search; ``fixed_params``: no search, these parameters (trial -1)."""
+def _search_best(fits: _SearchFits, storage, key: str, space, batched: bool, fixed_params,
+                 fixed_epochs=None) -> tuple[list, dict, Any]:
+    """(trials, best trial, study) of a search; ``fixed_params``: no search, these parameters and the
+    validation-best epochs ``fixed_epochs`` of the trial they came from (trial -1, study None)."""
     if fixed_params is not None:
         return [], {"trial": -1, "state": "FIXED", "value": None, "reason": "evaluation.outer_search=first",
-                    "params": dict(fixed_params), "folds": []}
+                    "params": dict(fixed_params), "folds": [], "best_epochs": list(fixed_epochs or [])}, None
     study = _run_trials(fits, storage, key, space, batched)
     trials = _collect_trials(study, fits.role, fits.spec.n_folds)
     done = [t for t in trials if t["state"] == "COMPLETE"]
     if not done:
         reasons = "; ".join(t["reason"] for t in trials) or "no trial finished"
         raise RuntimeError(f"{fits.role} search: every trial failed ({reasons})")
-    return trials, min(done, key=lambda t: (t["value"], t["trial"]))
+    return trials, min(done, key=lambda t: (t["value"], t["trial"])), study
 
 
 def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_key: str,
-                     storage, fixed_params: dict | None = None) -> tuple[Any, str]:
+                     storage, fixed_params: dict | None = None, fixed_epochs: list | None = None) -> tuple[Any, str]:
     """Optuna search (k-fold) + refit for one network role; returns (CacheHit, key).
 
     With :func:`search_batched` the folds of all free trials train as one
     batch of members, then the refit seeds as another. fixed_params: refit these (an earlier
-    outer fold's choice, ``evaluation.outer_search=first``) without a search; they enter the key.
+    outer fold's choice, ``evaluation.outer_search=first``) without a search, for that fold's
+    validation-best epochs ``fixed_epochs`` (tuning.refit_epochs=search); both enter the key.
     """
     from regen_bench.nets import save_model
     from regen_bench.tuning import parse_space
+    from regen_bench.tuning.refit import loss_shares, refit_epoch_count, search_history
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
     if fixed_params is not None:
-        key = stage_key(role, STAGE_VERSIONS[role], {"refit_of": key, "params": dict(fixed_params)},
+        key = stage_key(role, STAGE_VERSIONS[role], {"refit_of": key, "params": dict(fixed_params),
+                                                         "best_epochs": list(fixed_epochs or [])},
                         fingerprint=prep.fingerprint, seed=spec.seed)
+    # the trials do not depend on tuning.refit_epochs: both refits read one Optuna study
+    study_name = search_key(_with_refit(spec, "full"), role, data_key, prep.fingerprint, fits.agent_dofs)
     space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-        trials, best = _search_best(fits, storage, key, space, batched, fixed_params)
+        trials, best, study = _search_best(fits, storage, study_name, space, batched, fixed_params, fixed_epochs)
+        refit = {"mode": refit_mode(spec), "best_epochs": best.get("best_epochs", []),
+                 "epochs": refit_epoch_count(best.get("best_epochs", []), spec.epochs, refit_mode(spec))}
+        if refit["mode"] == "search" and not any(e is not None for e in refit["best_epochs"]):
+            log.warning("%s: the chosen trial recorded no best epochs (a study from before "
+                        "tuning.refit_epochs); the refit trains all %d epochs", role, spec.epochs)
+        fits.epochs = refit["epochs"]
+        log.info("%s refit: %d epochs (tuning.refit_epochs=%s; the chosen trial's best epochs %s)", role,
+                 refit["epochs"], refit["mode"], refit["best_epochs"])
         refits = [(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
                    f"{role} refit {s}") for s in range(spec.refit_seeds)]
-        histories = []
+        histories, shares = [], []
         for s, res in enumerate(fits.fit(refits, batched)):
             if res.status != "done":
                 raise RuntimeError(f"{role} refit seed {s} failed: {res.reason}")
             save_model(res.model, directory / f"model_s{s}.pt")
             for h in res.history:
                 histories.append({"seed": s, "role": role, **h})
-        save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories})
+            if role != "classifier":
+                shares.append({"seed": s, **loss_shares(res.history, float(best["params"].get("lam", 1.0)))})
+        save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories,
+                                              "refit_epochs": refit, "loss_shares": shares,
+                                              "search_history": [] if study is None else search_history(study, role, spec.n_folds)})
         return {"best_params": best["params"], "best_value": best["value"],
                 "seconds": time.perf_counter() - t0}
 
