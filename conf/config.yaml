@@ -4,6 +4,8 @@ defaults:
   - data: synthetic
   - segmentation: seg
   - model: mtl_rwae
+  - recognizer: null    # recognizer=<name>: the same as model=<name> (conf/recognizer/); linear too
+  - generator: bip      # bip (gated BIP library, settings in bip.*) | promp | regressor (conf/generator/)
   - bip: default
   - gating: default
   - tuning: random

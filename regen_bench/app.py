@@ -44,7 +44,8 @@ def spec_from_config(cfg) -> CellSpec:
                "max_parallel_cells": int(c.get("max_parallel_cells", 2)),
                "progress": bool(c.get("progress", False)),
                "profile_name": prof["name"], "force": bool(c.get("force", False))},
-        recon=str(model.get("recon", "sum")), imq_scale=str(model.get("imq_scale", "raw")))
+        recon=str(model.get("recon", "sum")), imq_scale=str(model.get("imq_scale", "raw")),
+        generator=dict(c.get("generator") or {"name": "bip"}))
 
 
 class CellFailedError(RuntimeError):

@@ -26,7 +26,7 @@ log = logging.getLogger("regen_bench")
 #: keys of the ``data`` group that describe the dataset instead of being loader options
 DATA_META_KEYS = {"name", "loader", "target_fps", "observed_dofs", "controlled_dofs"}
 
-_ROLES = {"mtl_rwae": ["mtl"], "rwae_cl": ["rwae", "classifier"], "cl": ["classifier"]}
+_ROLES = {"mtl_rwae": ["mtl"], "rwae_cl": ["rwae", "classifier"], "cl": ["classifier"], "linear": []}
 
 
 def load_prepared(spec: CellSpec):
@@ -109,6 +109,9 @@ def _perception_for_seed(spec: CellSpec, searches: dict, s: int, data_key: str, 
     from regen_bench.pipeline import MtlPerception, RawPerception, SeparatePerception
 
     kind = spec.model_kind
+    if kind == "linear":  # recognizer=linear: the baselines' causal logistic regression (no search)
+        from regen_bench.methods.cell_hooks import linear_perception
+        return linear_perception(prep), {}, "raw"
     agents = model_agent_dofs(spec, prep)
     if kind == "mtl_rwae":
         net = searches["mtl"][0][s]
@@ -137,6 +140,9 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
 
     perception, nets, rep_key = _perception_for_seed(spec, searches, s, data_key, prep)
+    if spec.generator_name != "bip":  # generator=promp | regressor | a factory's (regen_bench.methods)
+        from regen_bench.methods.cell_hooks import evaluate_generator_seed
+        return evaluate_generator_seed(spec, s, perception, nets, prep, searches, rows)
     obs_rep, ctl_rep = _representations(nets, prep)
     lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
@@ -144,8 +150,9 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     library = load_library(lhit.path)
     rows["basis"].extend(basis_rows(spec, s, library))
     pipe = ReGenPipeline(perception, library, gate, prep.norm_observed, prep.norm_controlled)
-    save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
-                  observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
+    if nets:  # a network pipeline (load_pipeline rebuilds it); recognizer=linear has no checkpoint to save
+        save_pipeline(job_dir / "pipeline" / f"seed{s}", kind=spec.model_kind, library_dir=lhit.path, nets=nets,
+                      observed_norm=prep.norm_observed, controlled_norm=prep.norm_controlled, gate=gate)
     test = list(prep.test_idx)
     for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
         rows[name].extend(part)
@@ -173,6 +180,8 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         models, meta = load_search(hit)
         searches[role] = (models, meta, hit)
         stages.append(_stage_row(role, key, hit))
+    from regen_bench.methods.cell_hooks import run_generator_stages
+    searches.update(run_generator_stages(cache, spec, prep, data_key, storage, stages))  # generator=regressor
     # baselines of this dataset x setting (shared by the three models), beside the configuration's rows
     baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
     stages.append(_stage_row("baselines", bkey, bhit))

@@ -74,10 +74,17 @@ class CellSpec:
     extra: dict = field(default_factory=dict)
     recon: str = "sum"          # model.recon: sum | mean (RWAE reconstruction over DOFs)
     imq_scale: str = "raw"      # model.imq_scale: raw | dim (C = 2 D_z c)
+    generator: dict = field(default_factory=lambda: {"name": "bip"})  # the generator group
+
+    @property
+    def generator_name(self) -> str:
+        return str(self.generator.get("name", "bip"))
 
     @property
     def cell(self) -> str:
-        return f"{self.model_name}-{self.segmentation_name}"
+        from regen_bench.methods.options import method_cell_name
+
+        return method_cell_name(self.model_name, self.generator_name, self.segmentation_name)
 
     @property
     def level(self) -> str:

@@ -41,6 +41,7 @@ from regen_bench.bip.options import FILTERS, LIBRARIES
 from regen_bench.data.frames import FRAMES, UP_AXES
 from regen_bench.data.loaders import LOADERS, loader_options
 from regen_bench.data.prepare import SEGMENT_SOURCES, ZCV_METHODS
+from regen_bench.methods.options import RECOGNIZER_KINDS, generator_rules, recognizer_problems
 
 __all__ = ["ConfigError", "Rule", "CHECKS", "one_of", "number", "flag", "text", "optional_list",
            "resolve_config", "validate_config", "config_problems"]
@@ -228,11 +229,12 @@ CHECKS: dict[str, list] = {
                 number("patience", low=1, integer=True, optional=True, nullable=True),
                 number("max_recordings", low=2, integer=True, optional=True, nullable=True),
                 flag("preview", optional=True)],
-    "model": [text("name"), one_of("kind", ("mtl_rwae", "rwae_cl", "cl")),
+    "model": [text("name"), one_of("kind", RECOGNIZER_KINDS),
               number("hidden", low=1, integer=True, optional=True), flag("latent", optional=True),
               one_of("recon", ("sum", "mean"), optional=True), one_of("imq_scale", ("raw", "dim"), optional=True),
               # = regen_bench.nets.agents.AGENT_LAYER_MODES (literal here: validation runs before torch loads)
-              one_of("agent_layers", ("auto", "always", "never"), optional=True)],
+              one_of("agent_layers", ("auto", "always", "never"), optional=True), recognizer_problems],
+    "generator": generator_rules(),  # regen_bench.methods.options
     "segmentation": [text("name"), one_of("setting", ("seg", "segw", "noseg")),
                      number("zcv_threshold", low=0, low_open=True, optional=True, nullable=True),
                      one_of("segment_source", SEGMENT_SOURCES, optional=True),

@@ -355,6 +355,8 @@ def _bip_variant(record: dict) -> str:
     """``"bip=anchored"``, ``"filter=enkf"``, ``"library=single"``... from a record's axes and its
     BIP config (``bip.anchor``); "" for the thesis BIP setting (unanchored EKF, gated library)."""
     axes = record.get("axes") or {}
+    if axes.get("generator") not in (None, "bip"):  # another generator: the BIP settings do not apply
+        return f"generator={axes['generator']}"
     bip = (record.get("config") or {}).get("bip")
     parts = ["bip=anchored"] if isinstance(bip, dict) and bip.get("anchor") else []
     parts += [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))

@@ -26,9 +26,11 @@ _HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "
 
 
 def cell_axes(spec) -> dict:
-    """The grid axes of a cell: data, segmentation and model names, the BIP filter and library."""
+    """The grid axes of a cell: data, segmentation and model (recogniser) names, the BIP filter and
+    library, the generator."""
     return {"data": spec.data["name"], "segmentation": spec.segmentation_name, "model": spec.model_name,
-            "filter": str(spec.bip.get("filter", "ekf")), "library": str(spec.bip.get("library", "per_class"))}
+            "filter": str(spec.bip.get("filter", "ekf")), "library": str(spec.bip.get("library", "per_class")),
+            "generator": spec.generator_name}
 
 
 #: what decides the numbers: uncommitted changes here make a record's git revision not its code
@@ -93,7 +95,7 @@ def _search_rows(spec, searches) -> tuple[dict, list, list]:
     """(best params per network, trials.csv rows, history.csv rows) of the cell's searches."""
     best, trial_rows, hist_rows = {}, [], []
     for role, (_, meta, _) in searches.items():
-        name = {"mtl": "rwae", "rwae": "rwae", "classifier": "classifier"}[role]
+        name = {"mtl": "rwae", "rwae": "rwae", "classifier": "classifier"}.get(role, role)  # + generator stages
         params = dict(meta["best"]["params"])
         if role == "classifier":
             params = {k: v for k, v in params.items() if k in ("lr", "dropout")}

@@ -1,0 +1,4 @@
+# Linear: the causal logistic regression of the baselines stage (regen_bench/methods/recognizers/linear.py)
+# as the recogniser; the BIP library works on the raw normalised joints (as CL); no network, no search.
+name: linear
+kind: linear
