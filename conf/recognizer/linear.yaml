@@ -4,4 +4,4 @@
 defaults:
   - override /model: linear
 recognizer:
-  name: linear              # checked against model.name: recognizer=X with model=Y is an error
+  name: logreg              # = model.name of conf/model/linear.yaml; recognizer=X with model=Y is an error

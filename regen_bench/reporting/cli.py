@@ -130,6 +130,7 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
     """The tables and summary figures of one data set; returns its confusion rows."""
     from regen_bench.reporting import figures as F
     from regen_bench.reporting import tables as T
+    from regen_bench.reporting.leaderboard import leaderboard
 
     configs = results.configurations(data)
     sfx = f"_{_slug(data)}" if several else ""
@@ -138,6 +139,7 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
     note = T.revision_note(results.records, data)  # flags a run made at several git revisions
     report.add_table(T.table_43(summary, configs, data=data, several=several, note=note), section)
     report.add_table(T.table_44(summary, configs, data=data, several=several, note=note), section)
+    report.add_table(leaderboard(results, summary, data=data, several=several), section)
     report.add_table(T.table_a1(results.records, results.trials, configs, data=data, several=several), section)
     report.add_table(T.basis_table(results, configs, data=data, several=several), section)
     report.add_table(T.thesis_comparison(results, thesis, data=data, several=several), section)

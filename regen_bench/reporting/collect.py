@@ -40,7 +40,8 @@ log = logging.getLogger(__name__)
 #: Thesis row order; other names follow alphabetically.
 MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
 SEGMENTATION_ORDER = ("seg", "segw", "noseg")
-_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "majority": "Majority (baseline)",
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "logreg": "Logistic regression",
+                 "majority": "Majority (baseline)",
                  "linear": "Linear (baseline)", "hold": "Hold start pose (baseline)",
                  "class_mean": "Class mean, oracle timing (baseline)"}
 #: metrics.csv rows of the baselines stage (evaluation/baselines.py)
