@@ -59,7 +59,7 @@ def test_every_sweep_composes_as_multirun(sweep):
     cfg = _compose([f"+sweep={sweep}"])
     assert str(cfg.hydra.mode) == "RunMode.MULTIRUN"
     params = cfg.hydra.sweeper.params
-    assert set(params) >= {"segmentation", "model"}
+    assert "segmentation" in params and {"model", "recognizer"} & set(params)  # recognizer=X is model=X
 
 
 def test_ablation_is_exactly_the_thesis_grid():

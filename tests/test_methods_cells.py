@@ -83,3 +83,16 @@ def test_the_report_ranks_every_pair_beside_the_baselines(methods_run):
     assert "elapsed_mean" in md and "Median rec. MSE (NN)" in md
     t44 = (out / "tables" / "table_4_4.md").read_text()
     assert "generator=elapsed_mean" in t44 and "generator=regressor" in t44
+
+
+def test_leaderboard_reads_the_per_recording_median_and_names_generators(tmp_path):
+    from regen_bench.reporting.leaderboard import _median_recording_mse, generator_of
+
+    rows = [{"cell": "c", "seed": s, "fold": 0, "classification": mode, "recording": r, "metric": metric,
+             "value": v} for s, vals in ((0, (1.0, 2.0, 9.0)), (1, (3.0, 4.0, 5.0)))
+            for r, v in enumerate(vals) for mode in ("nn", "hold") for metric in ("bip_mse", "phase_mae")]
+    pd.DataFrame(rows).to_csv(tmp_path / "per_recording.csv", index=False)
+    assert _median_recording_mse([tmp_path], "nn") == pytest.approx((2.0 + 4.0) / 2)
+    assert _median_recording_mse([tmp_path / "absent"], "nn") != _median_recording_mse([tmp_path / "absent"], "nn")
+    assert generator_of("") == "bip" and generator_of("generator=promp") == "promp"
+    assert generator_of("filter=enkf") == "bip [filter=enkf]"
