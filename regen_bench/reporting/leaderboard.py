@@ -60,19 +60,24 @@ def _median_recording_mse(cell_dirs, classification: str) -> float:
 
 
 def _baseline_rows(summary: pd.DataFrame, data: str, segmentations, cell_dirs: dict) -> list[dict]:
+    """Hold and class-mean rows per segmentation (hold: one row when the settings share its value)."""
     here = summary[(summary["data"].astype(str) == data) & (summary["table"].astype(str) == "4.4")
                    & (summary["classification"] == "nn")]
     rows = []
     for name, label, metric in _BASELINES:
+        per_seg = {}
         for seg in segmentations:
-            part = here[(here["segmentation"].astype(str) == seg) & (here["metric"] == metric)]
-            hold = here[(here["segmentation"].astype(str) == seg) & (here["metric"] == "hold_mse")]
-            if part.empty:
-                continue
-            value, h = float(part["mean"].iloc[0]), float(hold["mean"].iloc[0]) if len(hold) else math.nan
+            at = here[here["segmentation"].astype(str) == seg]
+            part, hold = at[at["metric"] == metric], at[at["metric"] == "hold_mse"]
+            if len(part):
+                per_seg[seg] = (float(part["mean"].iloc[0]), float(hold["mean"].iloc[0]) if len(hold) else math.nan)
+        if name == "hold" and len({v for v, _ in per_seg.values()}) == 1:  # one test split: one row
+            per_seg = {"-": next(iter(per_seg.values()))}
+        for seg, (value, h) in per_seg.items():
+            dirs = [d for s in segmentations for d in cell_dirs.get(s, [])] if seg == "-" else cell_dirs.get(seg, [])
             rows.append({"recogniser": label, "generator": "-", "segmentation": seg, "baseline": True,
                          "mse_optimal": value, "mse_nn": value, "mse_over_hold": value / h if h > 0 else math.nan,
-                         "median_recording_mse": _median_recording_mse(cell_dirs.get(seg, []), name)})
+                         "median_recording_mse": _median_recording_mse(dirs, name)})
     return rows
 
 
