@@ -40,7 +40,8 @@ log = logging.getLogger(__name__)
 #: Thesis row order; other names follow alphabetically.
 MODEL_ORDER = ("mtl_rwae", "rwae_cl", "cl")
 SEGMENTATION_ORDER = ("seg", "segw", "noseg")
-_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "majority": "Majority (baseline)",
+_MODEL_LABELS = {"mtl_rwae": "MTL RWAE", "rwae_cl": "RWAE + CL", "cl": "CL", "logreg": "Logistic regression",
+                 "majority": "Majority (baseline)",
                  "linear": "Linear (baseline)", "hold": "Hold start pose (baseline)",
                  "class_mean": "Class mean, oracle timing (baseline)"}
 #: metrics.csv rows of the baselines stage (evaluation/baselines.py)
@@ -355,6 +356,8 @@ def _bip_variant(record: dict) -> str:
     """``"bip=anchored"``, ``"filter=enkf"``, ``"library=single"``... from a record's axes and its
     BIP config (``bip.anchor``); "" for the thesis BIP setting (unanchored EKF, gated library)."""
     axes = record.get("axes") or {}
+    if axes.get("generator") not in (None, "bip"):  # another generator: the BIP settings do not apply
+        return f"generator={axes['generator']}"
     bip = (record.get("config") or {}).get("bip")
     parts = ["bip=anchored"] if isinstance(bip, dict) and bip.get("anchor") else []
     parts += [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
