@@ -102,3 +102,69 @@ def test_report_renders_in_chromium(smoke_report, browser, tmp_path):
     browser.set_window_size(1400, min(int(height), 16000))
     shot = tmp_path / "report.png"
     assert browser.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
+
+
+# --- the documentation site (mkdocs build --strict), served over HTTP as a reader gets it ---
+
+@pytest.fixture(scope="module")
+def docs_url(tmp_path_factory):
+    """``http://127.0.0.1:<port>/`` serving the built site (search runs a web worker: not from file://)."""
+    import functools
+    import http.server
+    import threading
+
+    from _docs_fixtures import build_site
+
+    site = build_site(tmp_path_factory)[0]
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Quiet, directory=str(site)))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+_DOC_TABLES = """return Array.from(document.querySelectorAll('article table')).map(t =>
+    [t.tHead ? t.tHead.innerText : '', t.tBodies[0].rows.length]);"""
+
+
+def _open_without_errors(browser, url: str) -> None:
+    browser.get(url)
+    assert browser.execute_script("return document.readyState") == "complete"
+    browser.execute_script("return new Promise(r => setTimeout(r, 300))")  # let the theme's scripts run
+    errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+    assert not errors, f"console errors on {url}: {errors}"
+
+
+def test_docs_site_renders_in_chromium(docs_url, browser):
+    from regen_bench.reporting.splice import render_block
+
+    tables_dir = Path(__file__).resolve().parents[1] / "report" / "tables"
+
+    _open_without_errors(browser, docs_url + "index.html")
+    assert browser.title.startswith("regen_bench")
+    text = browser.find_element("css selector", "article").text
+    assert "Does the thesis hold?" in text and "Getting started" in text
+    headline = next(rows for head, rows in browser.execute_script(_DOC_TABLES) if "synthetic" in head)
+    assert headline == len(render_block("headline", tables_dir).strip().splitlines()) - 2
+
+    _open_without_errors(browser, docs_url + "reference/nuisi.html")
+    tables = browser.execute_script(_DOC_TABLES)
+    expected = len(render_block("nuisi_4_4", tables_dir).strip().splitlines()) - 4  # caption, blank, head, align
+    assert any("MSE / hold" in head and rows == expected for head, rows in tables), (tables, expected)
+
+    _open_without_errors(browser, docs_url + "api/pipeline.html")
+    heading = browser.find_element("id", "regen_bench.pipeline.regen.ReGenPipeline")
+    assert "ReGenPipeline" in heading.text
+    assert "One observation" in browser.find_element("css selector", "article").text  # step's docstring
+
+    _open_without_errors(browser, docs_url + "methods/pipeline.html")
+    images = browser.execute_script(_IMAGES)
+    assert images and all(complete and width > 0 for _, complete, width, _ in images), images
