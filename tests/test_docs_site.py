@@ -34,6 +34,7 @@ def test_every_page_is_in_the_nav_and_built(site):
         assert (site / page.replace(".md", ".html")).is_file(), page
     api = (site / "api" / "pipeline.html").read_text(encoding="utf-8")
     assert 'id="regen_bench.pipeline.regen.ReGenPipeline"' in api  # mkdocstrings rendered the class
+    assert "returns a <code>StepOutput</code>" in api and ":class:" not in api  # roles as code
 
 
 def test_repository_figures_are_served_not_committed_twice(site):
