@@ -37,7 +37,9 @@ log = logging.getLogger(__name__)
 
 # searches "2": CV folds grouped by subject pair, thesis loss scaling; optimal "2": bip_mse_inferred;
 # optimal "3", baselines "2": RMSE of joint-angle controlled DOFs in degrees (bip/hold/mean_rmse_deg)
-STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "2", "optimal": "3",
+# library "3": partial (half-cycle) demos' weights filled in from the complete demos' prior, steps per
+# covered phase bound the basis size
+STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "3", "optimal": "3",
                   "baselines": "2"}
 
 

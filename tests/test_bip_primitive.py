@@ -39,7 +39,11 @@ def test_phase_offsets():
     basis = make_basis("gaussian", 6, 0.03)
     off = [(0.0, 1.0), (0.5, 1.0), (0.0, 0.5), (0.0, 1.0)]
     prim = fit_primitive(demos, basis, phase_offsets=off, cyclic=True)
-    np.testing.assert_allclose(prim.weights[1], fit_weights(demos[1], basis, np.linspace(0.5, 1, len(demos[1]))))
+    # a partial demo: posterior mean under the complete demos' (0 and 3) prior, not least squares
+    from regen_bench.bip.demos import fit_partial_weights
+    np.testing.assert_allclose(prim.weights[1], fit_partial_weights(
+        demos[1], basis, np.linspace(0.5, 1, len(demos[1])), prim.weights[[0, 3]], prim.noise))
+    np.testing.assert_allclose(prim.weights[0], fit_weights(demos[0], basis))
     vel = np.array([(b - a) / len(d) for (a, b), d in zip(off, demos)])
     np.testing.assert_allclose(prim.phase_velocity_mean, vel.mean())
     assert prim.cyclic

@@ -128,3 +128,17 @@ def test_invalid_names_raise(tmp_path):
         cache.lookup("rwae", ".tmp-x")
     with pytest.raises(ValueError, match="key"):
         cache.lookup("rwae", "a/b")
+
+
+def test_cache_off_lookup_ignores_published_artifacts(tmp_path):
+    # the KeyError 'optimal' of issue 23: a cell with cache=false found the optimal-classification
+    # entry a cached run had published, skipped computing it, then got a scratch directory without it
+    key = stage_key("optimal", "1", {"gate": 1})
+    on = StageCache(tmp_path)
+    on.get_or_compute("optimal", key, Counting())
+    assert on.lookup("optimal", key) is not None
+    with StageCache(tmp_path, enabled=False) as off:
+        assert off.lookup("optimal", key) is None
+        compute = Counting()
+        hit = off.get_or_compute("optimal", key, compute)
+        assert compute.calls == 1 and not hit.reused

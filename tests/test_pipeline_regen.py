@@ -101,9 +101,10 @@ def test_streaming_equals_batch_step_by_step(prep):
         np.testing.assert_array_equal(batch.primitives, prims)
         # the networks run in float32: whole-sequence and step-wise passes round differently, and over
         # the long continuous-cycle recordings (up to 90 steps) the filter amplifies that rounding in the
-        # phase (measured up to 7e-4, seed 0) while the commands stay within 1e-4
-        np.testing.assert_allclose(batch.phases, phases, rtol=0, atol=2e-3, equal_nan=True)
-        np.testing.assert_allclose(batch.commands, cmds, rtol=0, atol=1e-4)
+        # phase (measured up to 7e-4, seed 0; 2.6e-3 with the partial demos' prior fill-in of library
+        # stage 3) and the commands (measured up to 4.7e-4; 4e-5 or less on three of the four recordings)
+        np.testing.assert_allclose(batch.phases, phases, rtol=0, atol=5e-3, equal_nan=True)
+        np.testing.assert_allclose(batch.commands, cmds, rtol=0, atol=1e-3)
         assert (secs > 0).all()
     assert (prims >= 0).any(), "with y_threshold 0 the gate infers at every step"
 
@@ -180,3 +181,26 @@ def test_basis_candidates_keep_each_demo_fit_overdetermined():
     tiny = [np.zeros((3, 2))] * 2                           # nothing fits: the smallest candidate
     assert fittable_candidates(grid, tiny) == [("gaussian", 3, 0.08)]
     assert SAMPLES_PER_BASIS >= 2
+
+
+def test_cache_off_cell_computes_optimal_although_it_is_cached(prep, tmp_path):
+    """Issue 23: with cache=false and the optimal entry published by a cached run, the cell failed
+    with KeyError 'optimal' (StageCache.lookup ignored ``enabled``)."""
+    from types import SimpleNamespace
+
+    from regen_bench.cache import StageCache
+    from regen_bench.evaluation.cell_metrics import evaluate_pipeline_cached
+
+    lib, *_ = _library(prep, list(prep.observed), list(prep.controlled))
+    pipe = ReGenPipeline(RawPerception(_untrained_classifier(prep)), lib, GateConfig(),
+                         prep.norm_observed, prep.norm_controlled)
+    spec = SimpleNamespace(gate={"y_threshold": 0.6, "delta_threshold": 0.95}, level="segment", seed=0)
+    test = list(prep.test_idx)[:3]
+    out = {}
+    for enabled in (True, False):
+        with StageCache(tmp_path, enabled=enabled) as cache:
+            stages = []
+            res, _ = evaluate_pipeline_cached(cache, spec, pipe, prep, test, "lib-key", stages, 0)
+            assert set(res) == {"optimal", "nn"} and not stages[-1]["reused"]
+            out[enabled] = res
+    assert out[True]["optimal"]["bip_mse"] == out[False]["optimal"]["bip_mse"]

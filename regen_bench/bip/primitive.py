@@ -2,8 +2,10 @@
 
 Each demonstration ``(n_steps_i, n_dofs)`` is placed on the phase grid
 ``linspace(start_i, end_i, n_steps_i)`` (default ``(0, 1)``; incomplete cyclic segments use a
-start or end phase of 0.5) and projected onto the basis by ordinary least squares. The prior is
-the mean and the unbiased (``N - 1``) covariance of the per-demonstration weight vectors.
+start or end phase of 0.5). Complete demonstrations are projected onto the basis by ordinary least
+squares; partial ones get the posterior mean under the complete ones' prior
+(:func:`~regen_bench.bip.demos.fit_partial_weights`). The prior is the mean and the unbiased
+(``N - 1``) covariance of the per-demonstration weight vectors.
 Weight vectors are DOF-major: ``w[d * B + j]`` is basis function ``j`` of DOF ``d``.
 """
 from __future__ import annotations
@@ -14,12 +16,13 @@ from typing import Sequence
 import numpy as np
 
 from .basis import BasisModel
-from .demos import demo_phases, fit_weights, validate_demos, validate_offsets
+from .demos import demo_phases, fit_partial_weights, fit_weights, is_complete, validate_demos, validate_offsets
 from .noise import estimate_observation_noise
 
 __all__ = [
     "Primitive",
     "fit_primitive",
+    "fit_demo_weights",
     "fit_weights",
     "demo_phases",
     "validate_demos",
@@ -108,23 +111,38 @@ def fit_primitive(demos: Sequence[np.ndarray], basis: BasisModel, phase_offsets=
     cyclic : mark the primitive cyclic (phase wraps during filtering)
     noise : optional ``(n_dofs,)`` observation noise; default
         :func:`~regen_bench.bip.noise.estimate_observation_noise` on the same demos and phases
+        (also the observation noise of the partial demos' posterior fill-in)
     """
     demos = validate_demos(demos)
     off = validate_offsets(phase_offsets, len(demos))
     n_dofs = demos[0].shape[1]
-    weights = np.stack([fit_weights(d, basis, demo_phases(d.shape[0], a, b))
-                        for d, (a, b) in zip(demos, off)])
-    mean = weights.mean(axis=0)
-    cov = np.cov(weights, rowvar=False) if len(demos) > 1 else np.zeros((weights.shape[1],) * 2)
-    # Initial phase velocity: phase span per sample, (end - start) / T_i (the reference's 1/T_i).
-    vel = (off[:, 1] - off[:, 0]) / np.array([d.shape[0] for d in demos], dtype=np.float64)
     if noise is None:
         noise = estimate_observation_noise(demos, basis, phase_offsets=off)
     noise = np.asarray(noise, dtype=np.float64)
     if noise.shape != (n_dofs,):
         raise ValueError(f"noise: expected shape ({n_dofs},), found {noise.shape}")
+    weights = fit_demo_weights(demos, basis, off, noise)
+    mean = weights.mean(axis=0)
+    cov = np.cov(weights, rowvar=False) if len(demos) > 1 else np.zeros((weights.shape[1],) * 2)
+    # Initial phase velocity: phase span per sample, (end - start) / T_i (the reference's 1/T_i).
+    vel = (off[:, 1] - off[:, 0]) / np.array([d.shape[0] for d in demos], dtype=np.float64)
     for a in (weights, mean, cov, noise, off):
         a.setflags(write=False)
     return Primitive(basis=basis, n_dofs=n_dofs, weights=weights, mean=mean, cov=np.atleast_2d(cov),
                      phase_velocity_mean=float(vel.mean()), phase_velocity_var=float(vel.var()),
                      cyclic=bool(cyclic), noise=noise, phase_offsets=off)
+
+
+def fit_demo_weights(demos: Sequence[np.ndarray], basis: BasisModel, offsets: np.ndarray,
+                     noise: np.ndarray) -> np.ndarray:
+    """Per-demo weights ``(N, D * B)`` of ``demos`` ``(n_i, D)`` on their phase spans ``(N, 2)``:
+    least squares for complete demos, :func:`~regen_bench.bip.demos.fit_partial_weights` (from the
+    complete ones, observation noise ``noise`` ``(D,)``) for partial ones."""
+    complete = is_complete(offsets)
+    weights = np.empty((len(demos), demos[0].shape[1] * basis.n_basis))
+    for i in np.flatnonzero(complete):
+        weights[i] = fit_weights(demos[i], basis, demo_phases(demos[i].shape[0], *offsets[i]))
+    for i in np.flatnonzero(~complete):
+        weights[i] = fit_partial_weights(demos[i], basis, demo_phases(demos[i].shape[0], *offsets[i]),
+                                         weights[complete], noise)
+    return weights

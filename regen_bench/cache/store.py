@@ -154,9 +154,12 @@ class StageCache:
     def lookup(self, stage: str, key: str) -> Path | None:
         """Path of the complete artifact ``stage/key``, or None.
 
-        Always None for artifacts computed with caching off.
+        Always None with caching off (``enabled=False``): nothing published is read then,
+        and artifacts computed with caching off are never published.
         """
         final = self._final_dir(stage, key)
+        if not self.enabled:
+            return None
         return final if (final / META_FILE).is_file() else None
 
     def get_or_compute(self, stage: str, key: str,

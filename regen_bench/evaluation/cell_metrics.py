@@ -60,10 +60,12 @@ def evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey: str, stages: l
                 targets=[prep.targets[i] for i in test], fps=prep.fps, controlled_unit=prep.controlled_unit)
     okey = stage_key("optimal", STAGE_VERSIONS["optimal"], {"gate": spec.gate, "level": spec.level},
                      inputs={"library": lkey}, fingerprint=lkey, seed=spec.seed)
-    cached = cache.lookup("optimal", okey)
+    cached = cache.lookup("optimal", okey)  # None with caching off: then both modes are computed
     results, generated = evaluate_pipeline(pipe, **args, modes=("nn",) if cached else ("optimal", "nn"))
 
     def compute(directory: Path):
+        if "optimal" not in results:  # the artifact vanished between the lookup and now
+            results["optimal"] = evaluate_pipeline(pipe, **args, stream=False, modes=("optimal",))[0]["optimal"]
         save_json(directory / "optimal.json", results["optimal"])
         return {}
 

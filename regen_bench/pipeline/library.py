@@ -141,13 +141,18 @@ SAMPLES_PER_BASIS = 2  # per-demo weight fits stay overdetermined (measured: the
                        # Gaussians on 5-12-step segments took the quick CL Seg BIP MSE to 418 vs 1.6 hold)
 
 
-def fittable_candidates(candidates, demos: Sequence[np.ndarray]) -> list[tuple]:
+def fittable_candidates(candidates, demos: Sequence[np.ndarray], offsets: Sequence[tuple] | None = None
+                        ) -> list[tuple]:
     """The ``(type, degree, scale)`` candidates a class's demos ``(T_i, D)`` can fit: at most
-    ``median(T_i) / SAMPLES_PER_BASIS`` basis functions (at least the smallest candidate), so BIC
-    chooses among bases that do not interpolate each demonstration exactly."""
+    ``median(T_i / (end_i - start_i)) / SAMPLES_PER_BASIS`` basis functions (at least the smallest
+    candidate), so BIC chooses among bases that do not interpolate each demonstration exactly.
+    The steps are counted per covered phase (``offsets``: the demos' ``(start, end)`` spans,
+    default ``(0, 1)``): a half-cycle demo of ``n`` steps sees about half the basis functions,
+    so it counts as ``2 n``."""
     cands = [(str(t), int(deg), None if s is None else float(s)) for t, deg, s in candidates]
     sizes = [make_basis(t, degree=deg, scale=s).n_basis for t, deg, s in cands]
-    limit = float(np.median([x.shape[0] for x in demos])) / SAMPLES_PER_BASIS
+    spans = np.ones(len(demos)) if offsets is None else np.array([b - a for a, b in offsets], dtype=np.float64)
+    limit = float(np.median([x.shape[0] / w for x, w in zip(demos, spans)])) / SAMPLES_PER_BASIS
     keep = [c for c, n in zip(cands, sizes) if n <= limit]
     return keep or [cands[int(np.argmin(sizes))]]
 
@@ -167,7 +172,7 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
             choices.append(None)
             continue
         n_dofs = d[0].shape[1]
-        cands = fittable_candidates(config.candidates, d)
+        cands = fittable_candidates(config.candidates, d, list(offsets[k]))
         if len(cands) > 1:
             basis, table = select_basis(d, candidates=cands, criterion=config.criterion,
                                         phase_offsets=list(offsets[k]))
