@@ -132,13 +132,14 @@ def _representations(nets: dict, prep):
 
 def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):
     """Library stage, saved pipeline and both tables' metrics of refit seed ``s``; returns NN generations."""
-    from regen_bench.evaluation.cell_metrics import evaluate_pipeline_cached, metric_row, network_rows
+    from regen_bench.evaluation.cell_metrics import (evaluate_pipeline_cached, network_rows, phase_trace_rows,
+                                                     pipeline_rows)
     from regen_bench.pipeline import GateConfig, ReGenPipeline
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
 
     perception, nets, rep_key = _perception_for_seed(spec, searches, s, data_key, prep)
     obs_rep, ctl_rep = _representations(nets, prep)
-    lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
+    lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep, perception)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
     library = load_library(lhit.path)
@@ -151,15 +152,17 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
         rows[name].extend(part)
     # Table 4.4: pipeline metrics, optimal and NN classification
     pip_m, generated = evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
-    for mode, mets in pip_m.items():
-        rows["metrics"].extend(metric_row(spec, s, "4.4", mode, m, v) for m, v in mets.items())
+    metric_rows, recording_rows = pipeline_rows(spec, s, pip_m, test)
+    rows["metrics"].extend(metric_rows)
+    rows["per_recording"].extend(recording_rows)  # per_recording.csv (BIP MSE, phase MAE, locked)
+    rows["phase_trace"].extend(phase_trace_rows(spec, s, pip_m, prep, test))
     return generated["nn"]
 
 
 def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
     """All stages of one cell; writes the record files into ``out``; returns a short summary."""
     from regen_bench.cache import StageCache
-    from regen_bench.tracking.cell_record import select_examples, write_record
+    from regen_bench.tracking.cell_record import select_examples, write_per_recording, write_record
 
     t_start = time.perf_counter()
     ds, prep, data_key = load_prepared(spec)
@@ -176,17 +179,32 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
     # baselines of this dataset x setting (shared by the three models), beside the configuration's rows
     baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
     stages.append(_stage_row("baselines", bkey, bhit))
-    rows = {"metrics": baseline_metric_rows(spec, baselines), "per_class": [], "confusion": [], "basis": []}
+    from regen_bench.evaluation.cell_metrics import baseline_median_rows, baseline_recording_rows
+
+    per_rec = baseline_recording_rows(spec, prep, list(prep.test_idx))  # hold / class_mean per recording
+    rows = {"metrics": baseline_metric_rows(spec, baselines) + baseline_median_rows(spec, per_rec),
+            "per_class": [], "confusion": [], "basis": [], "per_recording": per_rec, "phase_trace": []}
     examples = []
     for s in range(spec.refit_seeds):
         generated_nn = _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows)
         if s == 0:
             examples = select_examples(prep, list(prep.test_idx), generated_nn)
     write_record(spec, out, ds, prep, searches, stages, rows, examples, time.perf_counter() - t_start)
+    write_per_recording(out, rows)
+    _write_rows(out / "phase_trace.csv", rows["phase_trace"],
+                ["cell", "seed", "classification", "recording", "t", "phase", "truth"])
     _write_basis(out, rows["basis"])
     cs = cache.stats()
     cache.close()
     return {"stages_reused": sum(st["reused"] for st in stages[1:]), "stages": len(stages) - 1, "cache": cs}
+
+
+def _write_rows(path: Path, rows: list[dict], columns: list[str]) -> None:
+    import pandas as pd
+
+    from regen_bench.tracking.records import write_csv
+
+    write_csv(path, pd.DataFrame(rows, columns=columns))
 
 
 def _write_basis(out: Path, basis: list[dict]) -> None:

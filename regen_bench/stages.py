@@ -38,8 +38,8 @@ log = logging.getLogger(__name__)
 # searches "2": CV folds grouped by subject pair, thesis loss scaling; optimal "2": bip_mse_inferred;
 # optimal "3", baselines "2": RMSE of joint-angle controlled DOFs in degrees (bip/hold/mean_rmse_deg)
 # library "3": partial (half-cycle) demos' weights filled in from the complete demos' prior, steps per
-# covered phase bound the basis size
-STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "3", "optimal": "3",
+# covered phase bound the basis size; optimal "4": phase diagnostics and per-recording values
+STAGE_VERSIONS = {"rwae": "2", "mtl": "2", "classifier": "2", "library": "3", "optimal": "4",
                   "baselines": "2"}
 
 
@@ -348,6 +348,8 @@ def library_key(spec: CellSpec, representation: str, data_key: str, segments_dig
 
     bip = {k: v for k, v in spec.bip.items() if k not in FILTER_DEFAULTS}
     bip.update(filter_settings(spec.bip))
+    if bip.get("selection", "intprim") == "intprim":  # the thesis default keeps the keys it had
+        bip.pop("selection", None)
     cfg = {"representation": representation, "level": spec.level, "bip": bip,
            "zcv_threshold": spec.zcv_threshold, "segment_source": spec.segment_source}
     if segments_digest:  # ZCV or label-file segments: the demos depend on them
@@ -356,8 +358,9 @@ def library_key(spec: CellSpec, representation: str, data_key: str, segments_dig
 
 
 def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: str, data_key: str,
-                      observed_rep, controlled_rep):
-    """Fit the per-class BIP library on the training split; returns (CacheHit, key)."""
+                      observed_rep, controlled_rep, perception=None):
+    """Fit the per-class BIP library on the training split; returns (CacheHit, key).
+    perception: the cell's (decodes latent BIP outputs), read by ``bip.selection=cv`` only."""
     from regen_bench.pipeline import build_library, collect_demos
     from regen_bench.pipeline.artifacts import save_library
     from regen_bench.pipeline.library import SINGLE_CLASS, collect_single
@@ -365,16 +368,29 @@ def run_library_stage(cache: StageCache, spec: CellSpec, prep, representation: s
     key = library_key(spec, representation, data_key, prep.segments_digest())
     bcfg = bip_config(spec)
 
-    def compute(directory: Path):
-        demos, offsets = collect_demos(prep.segments, observed_rep, controlled_rep, prep.train_idx,
+    def fit(recordings, cfg):
+        demos, offsets = collect_demos(prep.segments, observed_rep, controlled_rep, recordings,
                                        len(prep.class_names))
         names, cyclic = prep.class_names, prep.class_cyclic
-        if bcfg.library == "single":  # one primitive over all training interactions
+        if cfg.library == "single":  # one primitive over all training interactions
             demos, offsets = collect_single(demos, offsets)
             names, cyclic = (SINGLE_CLASS,), (bool(all(prep.class_cyclic)),)
-        lib = build_library(demos, offsets, names, cyclic, observed_rep[0].shape[1], bcfg)
-        save_library(directory, demos, offsets, names, cyclic, observed_rep[0].shape[1], bcfg, lib)
-        return {"basis": list(lib.basis_choice), "n_demos": list(lib.n_demos)}
+        return build_library(demos, offsets, names, cyclic, observed_rep[0].shape[1], cfg), demos, offsets
+
+    def compute(directory: Path):
+        cfg, cv_rows = bcfg, []
+        if bcfg.selection == "cv":
+            from regen_bench.pipeline import GateConfig
+            from regen_bench.pipeline.library_cv import select_by_cv
+
+            gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
+            cfg, cv_rows = select_by_cv(lambda idx, c: fit(idx, c)[0], bcfg, prep.folds, gate, perception,
+                                        observed_rep, prep.controlled, prep.targets)
+        lib, demos, offsets = fit(prep.train_idx, cfg)
+        names, cyclic = lib.class_names, lib.cyclic
+        save_library(directory, demos, offsets, names, cyclic, observed_rep[0].shape[1], cfg, lib)
+        return {"basis": list(lib.basis_choice), "n_demos": list(lib.n_demos), "noise_scale": cfg.noise_scale,
+                "cv": cv_rows}
 
     return cache.get_or_compute("library", key, compute), key
 
@@ -383,7 +399,7 @@ def bip_config(spec: CellSpec):
     from regen_bench.pipeline import BipConfig
 
     b = spec.bip
-    return BipConfig(mode=str(b["mode"]), criterion=str(b["criterion"]),
+    return BipConfig(mode=str(b["mode"]), criterion=str(b["criterion"]), selection=str(b.get("selection", "intprim")),
                      candidates=tuple(tuple(c) for c in b["candidates"]),
                      process_var=float(b["process_var"]), noise_scale=float(b["noise_scale"]),
                      controlled_noise=float(b["controlled_noise"]),

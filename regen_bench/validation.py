@@ -240,6 +240,7 @@ CHECKS: dict[str, list] = {
                      Rule("label_file", lambda v: isinstance(v, str) and Path(v).is_file(),
                           "an existing label file (regen-data segment --out FILE)", optional=True, nullable=True)],
     "bip": [one_of("mode", ("robust", "reference")), one_of("criterion", ("aic", "bic")),
+            one_of("selection", ("intprim", "bic", "cv"), optional=True),  # = pipeline.library.SELECTIONS
             number("process_var", low=0), number("noise_scale", low=0, low_open=True),
             number("controlled_noise", low=0, low_open=True), number("noise_floor", low=0, optional=True),
             flag("anchor", optional=True), _bip_candidates,

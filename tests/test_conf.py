@@ -146,6 +146,14 @@ def test_thesis_settings_are_defaults_and_variants_one_override_away():
     # BIP: the observed agent only (thesis); anchoring on the robot's pose is bip=anchored
     assert bip_config(spec).anchor is False
     assert bip_config(spec_from_config(_strip_hydra(_compose(["bip=anchored"])))).anchor is True
+    # BIP basis and noise: intprim's recipe (criterion with a fixed 0.05 variance, noise x 1); bip=tuned
+    # chooses both by CV, bip.selection=bic estimates the variance, bip.noise_scale multiplies the noise
+    assert (bip_config(spec).selection, bip_config(spec).noise_scale) == ("intprim", 1.0)
+    assert bip_config(spec_from_config(_strip_hydra(_compose(["bip=tuned"])))).selection == "cv"
+    assert bip_config(spec_from_config(_strip_hydra(_compose(["bip.selection=bic"])))).selection == "bic"
+    assert bip_config(spec_from_config(_strip_hydra(_compose(["bip.noise_scale=10"])))).noise_scale == 10.0
+    with pytest.raises(ValueError, match="bip.selection"):
+        spec_from_config(_strip_hydra(_compose(["bip.selection=aic"])))
     # loss: squared error summed over DOFs (eq. 2.1), the thesis's literal IMQ constants
     assert (spec.recon, spec.imq_scale) == ("sum", "raw")
     mean = spec_from_config(_strip_hydra(_compose(["model.recon=mean", "model.imq_scale=dim"])))

@@ -60,8 +60,9 @@ def test_library_key_includes_the_filter_and_only_the_settings_it_reads():
     from omegaconf import OmegaConf
 
     bip = OmegaConf.to_container(_cfg().bip, resolve=True)
-    legacy = {k: v for k, v in bip.items() if k not in FILTER_DEFAULTS}
+    legacy = {k: v for k, v in bip.items() if k not in FILTER_DEFAULTS and k != "selection"}
     assert _key(bip) == _key(legacy)  # the thesis setting keeps the key it had before these options
+    assert _key({**bip, "selection": "cv"}) != _key(bip) != _key({**bip, "selection": "bic"})
     enkf = {**bip, "filter": "enkf"}
     assert _key(enkf) != _key(bip)
     assert _key({**enkf, "ensemble_size": 40}) != _key(enkf)

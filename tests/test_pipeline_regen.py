@@ -204,3 +204,12 @@ def test_cache_off_cell_computes_optimal_although_it_is_cached(prep, tmp_path):
             assert set(res) == {"optimal", "nn"} and not stages[-1]["reused"]
             out[enabled] = res
     assert out[True]["optimal"]["bip_mse"] == out[False]["optimal"]["bip_mse"]
+    # per-recording values: one per test recording, pooled MSE = their step-weighted mean
+    for mode in ("optimal", "nn"):
+        m, per = out[False][mode], out[False][mode]["per_recording"]
+        assert all(len(v) == len(test) for v in per.values())
+        steps = np.array([len(prep.targets[i]) for i in test])
+        assert np.isclose(np.sum(np.array(per["bip_mse"]) * steps) / steps.sum(), m["bip_mse"])
+        assert np.isclose(m["bip_mse_median"], np.median(per["bip_mse"]))
+        assert m["locked"] == sum(per["locked"])
+        assert 0 <= m["phase_mae"] <= 1 if m["coverage"] > 0 else np.isnan(m["phase_mae"])

@@ -1,6 +1,9 @@
 # Bayesian Interaction Primitives (thesis 2.1.4, 4.2.2).
 mode: robust            # robust (symmetric update on observed rows) | reference (intprim conventions)
 criterion: bic          # basis chosen per primitive by aic | bic (thesis 4.2.2)
+selection: intprim      # intprim (thesis: criterion with intprim's fixed residual variance 0.05) | bic (BIC,
+                        # residual variance estimated from the demos) | cv (basis cap and noise scale by
+                        # cross-validated controlled-agent MSE on the training folds; bip=tuned)
 candidates:             # [type, degree, scale (variance)]: few bases for 5-12-step segments, many for
   - [gaussian, 3, 0.08]  # 22-75-step whole NoSeg interactions with repetitions; BIC chooses per primitive
   - [gaussian, 4, 0.05]
@@ -13,7 +16,7 @@ candidates:             # [type, degree, scale (variance)]: few bases for 5-12-s
   - [polynomial, 3, null]
   - [polynomial, 5, null]
 process_var: 1.0e-8
-noise_scale: 1.0        # multiplies the observation noise estimated from the demos
+noise_scale: 1.0        # multiplies the observation noise estimated from the demos (selection cv chooses it)
 controlled_noise: 1.0e4
 noise_floor: 1.0e-3     # floor on the per-DOF observation noise (short segments fit exactly)
 anchor: false           # thesis: observed agent only; bip=anchored conditions a fresh primitive once on the robot's pose

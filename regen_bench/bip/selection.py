@@ -17,7 +17,8 @@ from .basis import BasisModel, make_basis
 from .noise import demo_mse
 from .primitive import demo_phases, fit_weights, validate_demos, validate_offsets
 
-__all__ = ["BasisScore", "information_criteria", "select_basis", "basis_candidates"]
+__all__ = ["BasisScore", "information_criteria", "estimated_information_criteria", "select_basis",
+           "basis_candidates"]
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,14 @@ def basis_candidates(degrees: Iterable[int] = range(2, 25), scales: Iterable[flo
     return grid
 
 
-def information_criteria(demos, basis: BasisModel, phase_offsets=None, error_var: float = 0.05,
+def information_criteria(demos, basis: BasisModel, phase_offsets=None, error_var: float | None = 0.05,
                          penalty: float = 1.0) -> tuple[float, float]:
-    """Mean AIC and BIC over demos for one basis. ``demos``: list of ``(T_i, D)``."""
+    """Mean AIC and BIC over demos for one basis. ``demos``: list of ``(T_i, D)``.
+
+    ``error_var=None``: :func:`estimated_information_criteria` (the residual variance estimated
+    from the demos) instead of the reference's fixed variance."""
+    if error_var is None:
+        return estimated_information_criteria(demos, basis, phase_offsets)
     demos = validate_demos(demos)
     off = validate_offsets(phase_offsets, len(demos))
     k = basis.n_basis * penalty
@@ -69,8 +75,37 @@ def information_criteria(demos, basis: BasisModel, phase_offsets=None, error_var
     return float(np.mean(aic)), float(np.mean(bic))
 
 
+def estimated_information_criteria(demos, basis: BasisModel, phase_offsets=None) -> tuple[float, float]:
+    """Mean AIC and BIC over demos with the residual variance estimated from the demos
+    (``bip.selection=bic``).
+
+    Per DOF ``d`` the maximum-likelihood variance pooled over the demos,
+    ``s2_d = sum_i RSS_id / sum_i T_i`` (floored at 1e-12); per demo ``i`` (``T_i D``
+    observations, ``k = B D`` weights) ``LL_i = -1/2 sum_d (T_i ln(2 pi s2_d) + RSS_id / s2_d)``,
+    ``AIC_i = 2k - 2 LL_i``, ``BIC_i = ln(T_i D) k - 2 LL_i``. A larger basis must now buy its
+    weights with a real drop of the residual, whatever the data's scale (the fixed 0.05 of the
+    reference makes any z-scored residual look negligible and picks the largest basis).
+    """
+    demos = validate_demos(demos)
+    off = validate_offsets(phase_offsets, len(demos))
+    rss = []
+    for d, (a, b) in zip(demos, off):
+        x = demo_phases(d.shape[0], a, b)
+        r = d - basis.project(x, fit_weights(d, basis, x))
+        rss.append(np.sum(r * r, axis=0))  # (D,)
+    rss = np.stack(rss)  # (N, D)
+    steps = np.array([d.shape[0] for d in demos], dtype=np.float64)
+    s2 = np.maximum(rss.sum(axis=0) / steps.sum(), 1e-12)  # (D,)
+    n_dofs = demos[0].shape[1]
+    k = basis.n_basis * n_dofs
+    ll = -0.5 * (steps[:, None] * np.log(2.0 * np.pi * s2)[None] + rss / s2[None]).sum(axis=1)  # (N,)
+    aic = 2.0 * k - 2.0 * ll
+    bic = np.log(steps * n_dofs) * k - 2.0 * ll
+    return float(aic.mean()), float(bic.mean())
+
+
 def select_basis(demos: Sequence[np.ndarray], candidates=None, criterion: str = "bic", phase_offsets=None,
-                 error_var: float = 0.05, penalty: float = 1.0, end: float = 1.0
+                 error_var: float | None = 0.05, penalty: float = 1.0, end: float = 1.0
                  ) -> tuple[BasisModel, list[BasisScore]]:
     """Choose the basis minimising AIC or BIC.
 
@@ -80,6 +115,8 @@ def select_basis(demos: Sequence[np.ndarray], candidates=None, criterion: str = 
     candidates : list of ``(kind, degree, scale)`` or BasisModel; default :func:`basis_candidates`
     criterion : "aic" or "bic"
     phase_offsets : optional ``(N, 2)`` per-demo phase spans
+    error_var : the reference's fixed residual variance; None: estimated from the demos
+        (:func:`estimated_information_criteria`)
     end : last centre of candidates given as tuples (reference selection: 1.0)
 
     Returns ``(best_basis, table)``, table = list of :class:`BasisScore` in candidate order.

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["metric_row", "network_rows", "evaluate_pipeline_cached"]
+__all__ = ["metric_row", "network_rows", "evaluate_pipeline_cached", "pipeline_rows", "baseline_recording_rows",
+           "baseline_median_rows", "phase_trace_rows", "PER_RECORDING_METRICS"]
+
+#: the per-recording values of a classification mode (``per_recording.csv``'s ``metric``)
+PER_RECORDING_METRICS = ("bip_mse", "phase_mae", "locked")
 
 
 def metric_row(spec, seed: int, table: str, mode: str, metric: str, value) -> dict:
@@ -57,7 +61,8 @@ def evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey: str, stages: l
     args = dict(observed=[prep.observed[i] for i in test], controlled=[prep.controlled[i] for i in test],
                 controlled_m=[prep.raw_controlled[i] for i in test],
                 observed_m=[prep.raw_observed[i] for i in test],
-                targets=[prep.targets[i] for i in test], fps=prep.fps, controlled_unit=prep.controlled_unit)
+                targets=[prep.targets[i] for i in test], fps=prep.fps, controlled_unit=prep.controlled_unit,
+                segments=[prep.segments[i] for i in test], class_cyclic=prep.class_cyclic)
     okey = stage_key("optimal", STAGE_VERSIONS["optimal"], {"gate": spec.gate, "level": spec.level},
                      inputs={"library": lkey}, fingerprint=lkey, seed=spec.seed)
     cached = cache.lookup("optimal", okey)  # None with caching off: then both modes are computed
@@ -74,3 +79,69 @@ def evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey: str, stages: l
     stages.append({"stage": "optimal", "key": okey, "reused": bool(hit.reused), "seed": seed,
                    "seconds": float(hit.meta.get("seconds", 0.0)), "wall_seconds": float(hit.seconds)})
     return results, generated
+
+
+def _recording_row(spec, seed: int, mode: str, recording: int, metric: str, value) -> dict:
+    """One row of per_recording.csv (``cell, seed, fold, classification, recording, metric, value``)."""
+    return {"cell": spec.cell, "seed": int(seed), "fold": 0, "classification": mode, "recording": int(recording),
+            "metric": metric, "value": float("nan") if value is None else float(value)}
+
+
+def pipeline_rows(spec, seed: int, results: dict, test) -> tuple[list[dict], list[dict]]:
+    """Table 4.4 metric rows and per-recording rows of :func:`evaluate_pipeline_cached`'s results
+    (``{mode: metrics}``; ``metrics["per_recording"]`` one value per test recording ``test``).
+    An optimal entry cached before per-recording values existed gives metric rows only."""
+    metrics, per_rec = [], []
+    for mode, mets in results.items():
+        metrics += [metric_row(spec, seed, "4.4", mode, m, v) for m, v in mets.items()
+                    if m not in ("per_recording", "phases")]
+        for metric, values in (mets.get("per_recording") or {}).items():
+            per_rec += [_recording_row(spec, seed, mode, r, metric, v) for r, v in zip(test, values)]
+    return metrics, per_rec
+
+
+def baseline_recording_rows(spec, prep, test) -> list[dict]:
+    """Per-recording controlled-agent MSE of the ``hold`` and ``class_mean`` baselines (seed 0:
+    they do not depend on the refit seed), the same predictions as
+    :func:`~regen_bench.evaluation.baselines.compute_baselines`."""
+    import numpy as np
+
+    from regen_bench.evaluation.baselines import class_mean_trajectories, hold_predictions, oracle_mean_predictions
+
+    means = class_mean_trajectories(prep.segments, prep.controlled, list(prep.train_idx), len(prep.class_names))
+    rows = []
+    for i in test:
+        truth = prep.controlled[i]
+        preds = {"hold": hold_predictions(truth),
+                 "class_mean": oracle_mean_predictions(prep.segments[i], means, len(prep.targets[i]))}
+        rows += [_recording_row(spec, 0, name, i, "bip_mse", np.mean((p - truth) ** 2)) for name, p in preds.items()]
+    return rows
+
+
+def baseline_median_rows(spec, recording_rows: list[dict]) -> list[dict]:
+    """Table 4.4 rows ``hold_mse_median`` / ``mean_mse_median`` (beside each classification mode,
+    like the other baseline rows) from :func:`baseline_recording_rows`."""
+    import numpy as np
+
+    out = []
+    for name, metric in (("hold", "hold_mse_median"), ("class_mean", "mean_mse_median")):
+        values = [r["value"] for r in recording_rows if r["classification"] == name and r["metric"] == "bip_mse"]
+        if values:
+            out += [metric_row(spec, 0, "4.4", mode, metric, float(np.median(values))) for mode in ("optimal", "nn")]
+    return out
+
+
+def phase_trace_rows(spec, seed: int, results: dict, prep, test) -> list[dict]:
+    """phase_trace.csv rows ``cell, seed, classification, recording, t, phase, truth``: the
+    estimated (NaN: no inference) and the true phase (:func:`~regen_bench.evaluation.phase.true_phases`)
+    of every step of every test recording, per classification mode (the report's phase figure)."""
+    from regen_bench.evaluation.phase import true_phases
+
+    rows = []
+    for mode, mets in results.items():
+        for i, est in zip(test, mets.get("phases") or []):
+            truth = true_phases(prep.segments[i], len(est))
+            rows += [{"cell": spec.cell, "seed": int(seed), "classification": mode, "recording": int(i), "t": t,
+                      "phase": float("nan") if e is None else float(e), "truth": float(truth[t])}
+                     for t, e in enumerate(est)]
+    return rows

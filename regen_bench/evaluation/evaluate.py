@@ -18,6 +18,7 @@ import numpy as np
 from regen_bench.evaluation.metrics import (accuracy, balanced_accuracy, confusion_matrix,
                                             cross_entropy, macro_f1, normalise_rows, per_class_scores,
                                             percentiles, rmse_in_units)
+from regen_bench.evaluation.phase import phase_errors, recording_locked, true_phases
 from regen_bench.pipeline.regen import ReGenPipeline
 
 __all__ = ["InteractionRun", "run_interaction", "evaluate_networks", "evaluate_pipeline",
@@ -112,7 +113,8 @@ def evaluate_networks(probs: Sequence[np.ndarray], targets: Sequence[np.ndarray]
 def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], controlled: Sequence[np.ndarray],
                       controlled_m: Sequence[np.ndarray], observed_m: Sequence[np.ndarray],
                       targets: Sequence[np.ndarray], fps: float, stream: bool = True,
-                      modes: Sequence[str] = ("optimal", "nn"), controlled_unit: str = "m"):
+                      modes: Sequence[str] = ("optimal", "nn"), controlled_unit: str = "m",
+                      segments: Sequence[Sequence] | None = None, class_cyclic: Sequence[bool] | None = None):
     """Table 4.4 metrics under optimal and NN classification.
 
     observed/controlled: per test recording, normalised ``(T_i, D)``;
@@ -122,8 +124,16 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
     recording is the controlled person's first frame ``controlled[i][0]``: the
     only controlled-agent datum the pipeline reads (the rest serves as the
     target of the MSE). ``bip_mse_inferred`` is the MSE over the steps where a
-    primitive was inferred (NaN when none was). Returns
-    ``({mode: metrics}, {mode: [commands per recording (T_i, D_c) metres]})`` for ``modes``.
+    primitive was inferred (NaN when none was).
+
+    Phase diagnostics (:mod:`regen_bench.evaluation.phase`; NaN without ``segments``, the true
+    segments of each test recording, and ``class_cyclic`` ``(K,)``): ``phase_mae`` over every
+    estimated step, ``locked`` / ``locked_share`` the number / share of locked test recordings
+    (the lock rule: final estimated phase < 0.5 while the truth reaches 1), and
+    ``bip_mse_median`` the median of the per-recording MSEs. ``metrics["per_recording"]`` holds
+    ``{"bip_mse", "phase_mae", "locked"}``, one value per test recording, in order;
+    ``metrics["phases"]`` the estimated phase per step of each test recording (NaN: no inference).
+    Returns ``({mode: metrics}, {mode: [commands per recording (T_i, D_c) metres]})`` for ``modes``.
     """
     K = len(pipeline.library.class_names)
     results, generated = {}, {}
@@ -135,8 +145,8 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
     step_p = percentiles(np.concatenate(step_secs) if step_secs else np.zeros(0))
     for mode in modes:
         sq, sq_m, sq_inf, covered, n_steps, bip = [], [], [], 0, 0, []
-        gen = []
-        for x, c, c_m, y in zip(observed, controlled, controlled_m, targets):
+        gen, phase = [], _PhaseTally(segments, class_cyclic)
+        for r, (x, c, c_m, y) in enumerate(zip(observed, controlled, controlled_m, targets)):
             # a single library has no classes to choose: both modes run the same (gate-free) pipeline
             optimal = mode == "optimal" and not pipeline.library.single
             probs = np.eye(K)[np.asarray(y, dtype=np.int64)] if optimal else None
@@ -150,7 +160,9 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
             covered += int(inferred.sum())
             n_steps += len(y)
             bip.append(run.bip_seconds[inferred])
+            phase.add(r, run.phases)
         bip_p = percentiles(np.concatenate(bip))
+        per_mse = [float(np.mean(v)) for v in sq]
         m = {
             "bip_mse": float(np.mean(np.concatenate(sq))),
             **rmse_in_units(np.concatenate(sq_m), controlled_unit, "bip"),
@@ -161,10 +173,50 @@ def evaluate_pipeline(pipeline: ReGenPipeline, observed: Sequence[np.ndarray], c
             "step_time_p99_s": step_p["p99"],
             "realtime_margin": (1.0 / fps) / step_p["p99"] if step_p["p99"] > 0 else float("nan"),
             "bip_dofs": float(pipeline.library.n_dofs),
+            "bip_mse_median": float(np.median(per_mse)),
+            **phase.summary(),
         }
+        m["per_recording"] = {"bip_mse": per_mse, **phase.per_recording()}
+        m["phases"] = [p.tolist() for p in phase.traces]
         results[mode] = m
         generated[mode] = gen
     return results, generated
+
+
+class _PhaseTally:
+    """Phase errors and lock flags of one mode's test recordings (NaN without segments)."""
+
+    def __init__(self, segments, class_cyclic):
+        self.segments, self.cyclic = segments, class_cyclic
+        self.errors, self.mae, self.locked, self.traces = [], [], [], []
+
+    def add(self, r: int, phases: np.ndarray) -> None:
+        """Recording ``r``'s estimated phases ``(T,)`` (NaN without inference)."""
+        self.traces.append(np.asarray(phases, dtype=np.float64))
+        if self.segments is None:
+            self.mae.append(float("nan"))
+            self.locked.append(float("nan"))
+            return
+        segs = self.segments[r]
+        truth = true_phases(segs, len(phases))
+        cyc = np.zeros(len(phases), dtype=bool)
+        for seg in segs:
+            cyc[seg.start:seg.stop] = bool(self.cyclic[seg.label]) if self.cyclic is not None else False
+        err = phase_errors(phases, truth, cyc)
+        self.errors.append(err[np.isfinite(err)])
+        self.mae.append(_mean_or_nan(self.errors[-1]))
+        self.locked.append(float(recording_locked(phases, segs)))
+
+    def summary(self) -> dict:
+        """``phase_mae`` (pooled over steps), ``locked`` (count), ``locked_share``."""
+        if self.segments is None or not self.locked:
+            return {"phase_mae": float("nan"), "locked": float("nan"), "locked_share": float("nan")}
+        n = float(np.sum(self.locked))
+        return {"phase_mae": _mean_or_nan(np.concatenate(self.errors)), "locked": n,
+                "locked_share": n / len(self.locked)}
+
+    def per_recording(self) -> dict:
+        return {"phase_mae": list(self.mae), "locked": list(self.locked)}
 
 
 def _mean_or_nan(values: np.ndarray) -> float:

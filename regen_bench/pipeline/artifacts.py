@@ -31,7 +31,7 @@ def save_library(directory: Path, demos, offsets, class_names, cyclic, n_observe
         "offsets": [[list(map(float, o)) for o in off] for off in offsets],
         "basis": [None if b is None else list(b) for b in _basis_specs(library)],
         "basis_choice": list(library.basis_choice),
-        "config": {"mode": config.mode, "criterion": config.criterion,
+        "config": {"mode": config.mode, "criterion": config.criterion, "selection": config.selection,
                    "candidates": [list(c) for c in config.candidates],
                    "process_var": config.process_var, "noise_scale": config.noise_scale,
                    "controlled_noise": config.controlled_noise, "noise_floor": config.noise_floor, "anchor": config.anchor,
@@ -62,7 +62,7 @@ def load_library(directory: Path) -> PrimitiveLibrary:
     meta = load_json(directory / "library.json")
     arrays = load_arrays(directory / "demos.npz")
     c = meta["config"]
-    config = BipConfig(mode=c["mode"], criterion=c["criterion"],
+    config = BipConfig(mode=c["mode"], criterion=c["criterion"], selection=c.get("selection", "intprim"),
                        candidates=tuple(tuple(x) for x in c["candidates"]), process_var=c["process_var"],
                        noise_scale=c["noise_scale"], controlled_noise=c["controlled_noise"],
                        noise_floor=c.get("noise_floor", 1e-3), anchor=bool(c.get("anchor", True)),

@@ -19,12 +19,14 @@ from regen_bench.bip import estimate_observation_noise, fit_primitive, make_basi
 from regen_bench.bip.ensemble_filter import check_members
 from regen_bench.bip.options import FILTER_DEFAULTS, make_filter, validate_bip_config
 
-__all__ = ["BipConfig", "PrimitiveLibrary", "collect_demos", "collect_single", "build_library", "fit_noise",
+__all__ = ["BipConfig", "PrimitiveLibrary", "SELECTIONS", "collect_demos", "collect_single", "build_library", "fit_noise",
            "fittable_candidates",
            "SINGLE_CLASS"]
 
 #: the one class of a ``library: single`` library
 SINGLE_CLASS = "all"
+#: ``bip.selection`` values (see :class:`BipConfig`)
+SELECTIONS = ("intprim", "bic", "cv")
 
 log = logging.getLogger(__name__)
 
@@ -37,6 +39,12 @@ class BipConfig:
     see :mod:`regen_bench.bip.options`; seed: of the sampling filters' random streams (the
     filter of primitive ``k`` uses ``SeedSequence([seed, k])``).
 
+    selection: how the basis is chosen (:data:`SELECTIONS`): ``intprim`` (thesis/reference: AIC or
+    BIC by ``criterion`` with a fixed residual variance of 0.05), ``bic`` (BIC with the residual
+    variance estimated from the demos) or ``cv`` (basis size and noise scale by cross-validated
+    controlled-agent MSE, :mod:`regen_bench.pipeline.library_cv`; inside the chosen cap the
+    primitives choose as with ``intprim``).
+
     anchor: when a primitive starts, condition it once on every DOF, i.e. on the
     observed agent AND the controlled agent's current pose, which a robot knows
     (its own joint state; ``bip=anchored``). Off by default, the thesis's
@@ -47,6 +55,7 @@ class BipConfig:
 
     mode: str = "robust"
     criterion: str = "aic"
+    selection: str = "intprim"
     candidates: tuple = (("gaussian", 8, 0.02),)
     process_var: float = 1e-8
     noise_scale: float = 1.0
@@ -68,6 +77,8 @@ class BipConfig:
             raise ValueError(f"bip.mode must be 'robust' or 'reference', got {self.mode!r}")
         if self.criterion not in ("aic", "bic"):
             raise ValueError(f"bip.criterion must be 'aic' or 'bic', got {self.criterion!r}")
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"bip.selection must be one of {', '.join(SELECTIONS)}, got {self.selection!r}")
         if not self.candidates:
             raise ValueError("bip.candidates must list at least one [type, degree, scale]")
 
@@ -173,9 +184,10 @@ def build_library(demos: Sequence[Sequence[np.ndarray]], offsets: Sequence[Seque
             continue
         n_dofs = d[0].shape[1]
         cands = fittable_candidates(config.candidates, d, list(offsets[k]))
-        if len(cands) > 1:
-            basis, table = select_basis(d, candidates=cands, criterion=config.criterion,
-                                        phase_offsets=list(offsets[k]))
+        if len(cands) > 1:  # selection bic: BIC with the residual variance estimated from the demos
+            estimated = config.selection == "bic"
+            basis, table = select_basis(d, candidates=cands, criterion="bic" if estimated else config.criterion,
+                                        phase_offsets=list(offsets[k]), error_var=None if estimated else 0.05)
             for row in table:
                 selection.append({"class": name, "kind": row.kind, "degree": int(row.degree),
                                   "scale": float(row.scale), "aic": float(row.aic), "bic": float(row.bic),

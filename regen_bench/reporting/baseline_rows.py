@@ -21,9 +21,10 @@ __all__ = ["BASELINE_MODELS", "add_hold_ratio", "baseline_configs"]
 BASELINE_MODELS = {
     "linear": ("4.3", None, "linear"),
     "majority": ("4.3", None, "majority"),
-    "hold": ("4.4", {"bip_mse": "hold_mse", "bip_rmse_cm": "hold_rmse_cm", "bip_rmse_deg": "hold_rmse_deg"}, None),
-    "class_mean": ("4.4", {"bip_mse": "mean_mse", "bip_rmse_cm": "mean_rmse_cm", "bip_rmse_deg": "mean_rmse_deg"},
-                   None),
+    "hold": ("4.4", {"bip_mse": "hold_mse", "bip_rmse_cm": "hold_rmse_cm", "bip_rmse_deg": "hold_rmse_deg",
+                     "bip_mse_median": "hold_mse_median"}, None),
+    "class_mean": ("4.4", {"bip_mse": "mean_mse", "bip_rmse_cm": "mean_rmse_cm", "bip_rmse_deg": "mean_rmse_deg",
+                           "bip_mse_median": "mean_mse_median"}, None),
 }
 
 

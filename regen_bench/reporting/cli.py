@@ -166,6 +166,8 @@ def _add_dataset_sections(report: _Report, results: Results, summary, thesis, da
                       "Mean (filled) and p99 (hollow) BIP conditioning time against the number "
                       "of BIP DOFs per configuration and classification, benchmark curves "
                       "where present, and the 1/f real-time budgets.", section)
+    from regen_bench.reporting.figures_phase import add_phase_figures  # per-recording MSE, phase per config
+    add_phase_figures(report, results, data, several)
     return confusion_rows
 
 

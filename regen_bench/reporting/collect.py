@@ -113,6 +113,8 @@ class Results:
     per_class: pd.DataFrame = field(default_factory=pd.DataFrame)
     bench: pd.DataFrame = field(default_factory=pd.DataFrame)
     basis: pd.DataFrame = field(default_factory=pd.DataFrame)  # bip_basis.csv rows, if recorded
+    per_recording: pd.DataFrame = field(default_factory=pd.DataFrame)  # per_recording.csv rows, if recorded
+    phase_trace: pd.DataFrame = field(default_factory=pd.DataFrame)  # phase_trace.csv rows, if recorded
 
     @property
     def datasets(self) -> list[str]:
@@ -260,7 +262,9 @@ _CELL_FILES = (("trials.csv", "trials", ["role", "trial", "value"]),
                ("class_distribution.csv", "class_distribution", ["level", "class", "timesteps"]),
                ("zcv_example.csv", "zcv", ["t", "position", "velocity", "threshold"]),
                ("per_class.csv", "per_class", None),
-               ("bip_basis.csv", "basis", ["seed", "class", "basis"]))
+               ("bip_basis.csv", "basis", ["seed", "class", "basis"]),
+               ("per_recording.csv", "per_recording", ["seed", "classification", "recording", "metric", "value"]),
+               ("phase_trace.csv", "phase_trace", ["seed", "classification", "recording", "t", "phase", "truth"]))
 
 
 def _read_cell_files(cell_dir: Path, info: dict, buckets: dict) -> None:
@@ -347,6 +351,9 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
             columns=["cell_id", "index", "name", "class", "observed", "recorded", "generated"]),
         per_class=tidy("per_class", ["cell_id"]),
         basis=tidy("basis", ["cell_id", "seed", "class", "basis"]),
+        per_recording=tidy("per_recording", ["cell_id", "seed", "fold", "classification", "recording", "metric",
+                                             "value"]),
+        phase_trace=tidy("phase_trace", ["cell_id", "seed", "classification", "recording", "t", "phase", "truth"]),
         bench=_read_bench(dirs),
     )
 

@@ -40,9 +40,11 @@ TABLE_43_COLUMNS = (("cel", "CEL"), ("accuracy", "Accuracy"), ("mse", "MSE"),
 TABLE_44_COLUMNS = (("bip_time_mean_s", "Avg. time [s]"), ("bip_mse", "MSE"),
                     ("bip_mse_over_hold", "MSE / hold"), ("bip_mse_inferred", "MSE inferred"),
                     ("coverage", "Coverage"), ("bip_time_p99_s", "p99 time [s]"),
-                    ("bip_rmse_cm", "RMSE [cm]"))
-#: Table 4.4 metrics that records older than the baselines stage lack.
-_OPTIONAL_44 = frozenset({"bip_mse_over_hold", "bip_mse_inferred"})
+                    ("bip_rmse_cm", "RMSE [cm]"), ("bip_mse_median", "Median MSE over recordings"),
+                    ("phase_mae", "Phase MAE"), ("locked", "Locked"))
+#: Table 4.4 metrics that older records lack (before the baselines stage; before the phase
+#: diagnostics and per-recording values of optimal stage 4): shown as "-".
+_OPTIONAL_44 = frozenset({"bip_mse_over_hold", "bip_mse_inferred", "bip_mse_median", "phase_mae", "locked"})
 TABLE_44_CLASSIFICATIONS = (("optimal", "optimal classification"), ("nn", "NN classification"))
 
 
@@ -193,7 +195,10 @@ def table_44(summary: pd.DataFrame, configs: pd.DataFrame, *, data: str | None =
         "agent (normalised units) over all steps, that MSE over holding the start pose (< 1: "
         "better than doing nothing), the MSE over the steps with an inferred primitive, coverage "
         "(share of steps with an inferred primitive) and RMSE in cm (in degrees where the controlled "
-        "agent is joint angles); mean ± sample std over "
+        "agent is joint angles), the median over test recordings of each recording's MSE, the phase MAE "
+        "against the true phase (No Seg: t / (T - 1); Seg: the elapsed fraction of the true segment, on "
+        "its phase span; circular for cyclic classes) and the number of locked test recordings (final "
+        "estimated phase < 0.5 in a segment whose true phase reaches 1, without wrapping); mean ± sample std over "
         "seeds, best per column, group and run in bold. Baselines (not in the thesis), same steps "
         "and units: hold = the robot holds its start pose; class mean = with the true class, the "
         "training demos' mean trajectory at the elapsed fraction of the true segment, an oracle "

@@ -20,7 +20,11 @@ import pandas as pd
 from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples, write_json
 
 __all__ = ["cell_axes", "capture_environment", "git_state", "CODE_PATHS", "base_record", "write_record", "select_examples",
-           "zcv_frame"]
+           "zcv_frame", "write_per_recording", "PER_RECORDING_COLUMNS"]
+
+#: per_recording.csv, long format: one value per (refit seed, outer fold, classification or
+#: baseline name, test recording index in the loaded dataset, metric)
+PER_RECORDING_COLUMNS = ["cell", "seed", "fold", "classification", "recording", "metric", "value"]
 
 _HISTORY_COLUMNS = ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel"]
 
@@ -179,6 +183,12 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
     dof = int(np.argmax(np.var(prep.raw_observed[r], axis=0)))
     write_csv(out / "zcv_example.csv", zcv_frame(zcv_signals(prep.observed[r][:, dof], _zcv_threshold(spec))))
     _write_examples(out, prep, examples)
+
+
+def write_per_recording(out: Path, rows: dict) -> None:
+    """per_recording.csv of ``rows["per_recording"]`` (dicts with :data:`PER_RECORDING_COLUMNS`)."""
+    write_csv(Path(out) / "per_recording.csv",
+              pd.DataFrame(rows.get("per_recording", []), columns=PER_RECORDING_COLUMNS))
 
 
 def select_examples(prep, test, generated_nn) -> list[dict]:

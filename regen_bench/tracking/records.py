@@ -21,6 +21,11 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 ``class_distribution.csv``  ``cell, level, class, timesteps``
 ``zcv_example.csv`` ``t, position, velocity, threshold, event`` (Figure 3.2)
 ``examples.npz``    one test interaction per class (metres), see ``write_examples``
+``per_recording.csv``  ``cell, seed, fold, classification, recording, metric, value``: per test
+    recording, the pipeline's ``bip_mse``, ``phase_mae`` and ``locked`` per classification mode
+    and the ``hold`` / ``class_mean`` baselines' ``bip_mse`` (absent in older records)
+``phase_trace.csv``  ``cell, seed, classification, recording, t, phase, truth``: estimated (NaN:
+    no inference) and true phase per step of every test recording (absent in older records)
 
 Every file is written to a temporary name in the same directory and renamed
 into place, so a reader never sees a torn file; ``status.json`` is written
