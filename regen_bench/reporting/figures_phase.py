@@ -84,7 +84,8 @@ def recording_mse_figure(results: Results, data: str) -> plt.Figure | None:
         ax.set_title(f"{seg}{f' [{variant}]' if variant else ''}", loc="left")
         ax.grid(True, axis="y", which="both", lw=0.3, alpha=0.5)
     axes[0, 0].set_ylabel("MSE per test recording")
-    axes[0, -1].legend(loc="upper right", fontsize="small")
+    handles = [h for ax in axes[0] for h in ax.get_legend_handles_labels()[0]]
+    axes[0, -1].legend(handles, [h.get_label() for h in handles], loc="upper right", fontsize="small")
     return fig
 
 
