@@ -158,7 +158,8 @@ def _classification_recording_rows(spec, s, perception, prep, test) -> list[dict
 
 def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows):
     """Library stage, saved pipeline and both tables' metrics of refit seed ``s``; returns NN generations."""
-    from regen_bench.evaluation.cell_metrics import evaluate_pipeline_cached, metric_row, network_rows
+    from regen_bench.evaluation.cell_metrics import (evaluate_pipeline_cached, network_rows, phase_trace_rows,
+                                                     pipeline_rows)
     from regen_bench.pipeline import GateConfig, ReGenPipeline
     from regen_bench.pipeline.artifacts import load_library, save_pipeline
 
@@ -167,7 +168,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
         from regen_bench.methods.cell_hooks import evaluate_generator_seed
         return evaluate_generator_seed(spec, s, perception, nets, prep, searches, rows)
     obs_rep, ctl_rep = _representations(perception, nets, prep)
-    lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep)
+    lhit, lkey = run_library_stage(cache, spec, prep, rep_key, data_key, obs_rep, ctl_rep, perception)
     stages.append(_stage_row("library", lkey, lhit, seed=s))
     gate = GateConfig(**{k: float(v) for k, v in spec.gate.items()})
     library = load_library(lhit.path)
@@ -183,8 +184,10 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     rows["per_recording"].extend(_classification_recording_rows(spec, s, perception, prep, test))
     # Table 4.4: pipeline metrics, optimal and NN classification
     pip_m, generated = evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
-    for mode, mets in pip_m.items():
-        rows["metrics"].extend(metric_row(spec, s, "4.4", mode, m, v) for m, v in mets.items())
+    metric_rows, recording_rows = pipeline_rows(spec, s, pip_m, test)
+    rows["metrics"].extend(metric_rows)
+    rows["per_recording"].extend(recording_rows)  # per_recording.csv (BIP MSE, phase MAE, locked)
+    rows["phase_trace"].extend(phase_trace_rows(spec, s, pip_m, prep, test))
     return generated["nn"]
 
 
@@ -210,14 +213,19 @@ def _compute_fold(spec: CellSpec, fold: int, cache, storage, job_dir: Path, fixe
     # baselines of this dataset x setting (shared by the three models), beside the configuration's rows
     baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
     stages.append(_stage_row("baselines", bkey, bhit))
-    rows = {"metrics": baseline_metric_rows(spec, baselines), "per_class": [], "confusion": [], "basis": [],
-            "per_recording": baseline_recording_rows(spec, baselines, prep)}
+    from regen_bench.evaluation.cell_metrics import baseline_median_rows
+    from regen_bench.evaluation.cell_metrics import baseline_recording_rows as bip_baseline_rows
+
+    per_rec = bip_baseline_rows(spec, prep, list(prep.test_idx))  # hold / class_mean per recording
+    rows = {"metrics": baseline_metric_rows(spec, baselines) + baseline_median_rows(spec, per_rec),
+            "per_class": [], "confusion": [], "basis": [], "phase_trace": [],
+            "per_recording": baseline_recording_rows(spec, baselines, prep) + per_rec}  # + linear / majority
     examples = []
     for s in range(spec.refit_seeds):
         generated_nn = _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, rows)
         if s == 0:
             examples = select_examples(prep, list(prep.test_idx), generated_nn)
-    for row in rows["per_recording"]:
+    for row in rows["per_recording"] + rows["phase_trace"]:
         row["fold"] = int(fold)
     return {"ds": ds, "prep": prep, "searches": searches, "stages": stages, "rows": rows, "examples": examples}
 
@@ -237,7 +245,7 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         write_record(spec, out, f["ds"], f["prep"], f["searches"], f["stages"], f["rows"], f["examples"],
                      time.perf_counter() - t_start)
         _write_basis(out, f["rows"]["basis"])
-        stages = f["stages"]
+        folds, stages = [f], f["stages"]
     else:
         folds, fixed = [], None
         for k in range(n_outer):  # each fold a cell of its own in the cache: a rerun resumes per fold
@@ -248,11 +256,21 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         write_kfold_record(spec, out, folds, search_mode, time.perf_counter() - t_start)
         _write_basis(out, [{**r, "fold": k} for k, f in enumerate(folds) for r in f["rows"]["basis"]])
         stages = [st for f in folds for st in f["stages"]]
-    write_per_recording(out, [r for f in (folds if n_outer > 1 else [f]) for r in f["rows"]["per_recording"]])
+    write_per_recording(out, [r for f in folds for r in f["rows"]["per_recording"]])
+    _write_rows(out / "phase_trace.csv", [r for f in folds for r in f["rows"]["phase_trace"]],
+                ["cell", "seed", "fold", "classification", "recording", "t", "phase", "truth"])
     cs = cache.stats()
     cache.close()
     return {"stages_reused": sum(st["reused"] for st in stages if st["stage"] != "prep"),
             "stages": sum(st["stage"] != "prep" for st in stages), "cache": cs}
+
+
+def _write_rows(path: Path, rows: list[dict], columns: list[str]) -> None:
+    import pandas as pd
+
+    from regen_bench.tracking.records import write_csv
+
+    write_csv(path, pd.DataFrame(rows, columns=columns))
 
 
 def _write_basis(out: Path, basis: list[dict]) -> None:

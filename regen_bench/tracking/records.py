@@ -26,7 +26,11 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 ``per_recording.csv`` ``cell, seed, fold, classification, recording, metric, value`` (long format):
     a metric per test recording (``recording``: its index in the loaded, subsampled dataset;
     ``fold``: the outer fold, 0 with a single split; ``classification``: ``optimal`` / ``nn`` or a
-    baseline's name, ``linear``, ``majority``, ``hold``, ``class_mean``; baselines have seed 0)
+    baseline's name, ``linear``, ``majority``, ``hold``, ``class_mean``; baselines have seed 0):
+    NN ``accuracy`` / ``cel``, the pipeline's ``bip_mse``, ``phase_mae`` and ``locked`` per
+    classification mode, the ``hold`` / ``class_mean`` baselines' ``bip_mse`` (absent in older records)
+``phase_trace.csv``  ``cell, seed, fold, classification, recording, t, phase, truth``: estimated
+    (NaN: no inference) and true phase per step of every test recording (absent in older records)
 
 With ``evaluation.outer_folds`` K > 1 the record also holds, per outer fold:
 
