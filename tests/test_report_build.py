@@ -53,7 +53,8 @@ def test_index_links_every_file(report):
     assert pngs == len(FIGURES) and gifs == len(CONFIGS)
     assert html.count("data:image/png;base64,") >= 1
     assert len(html.encode()) < 2_000_000
-    assert html.count("<table>") == len(TABLES) + 2  # + the findings table and its summary (test_report_findings.py)
+    # + the leaderboard (test_methods_cells.py), the findings table and its summary (test_report_findings.py)
+    assert html.count("<table>") == len(TABLES) + 3
 
 
 def test_every_configuration_in_every_table(report):
