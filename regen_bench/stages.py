@@ -166,15 +166,6 @@ def search_batched(spec: CellSpec) -> bool:
     return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
 
 
-def _with_refit(spec: CellSpec, mode: str) -> CellSpec:
-    """``spec`` with ``tuning.refit_epochs=mode``."""
-    import dataclasses
-
-    config = dict(spec.extra.get("config") or {})
-    config["tuning"] = {**(config.get("tuning") or {}), "refit_epochs": mode}
-    return dataclasses.replace(spec, extra={**spec.extra, "config": config})
-
-
 def refit_mode(spec: CellSpec) -> str:
     """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
     return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
@@ -332,14 +323,12 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
 
     fits = _SearchFits(spec, role, prep)
     key = search_key(spec, role, data_key, prep.fingerprint, fits.agent_dofs)
-    # the trials do not depend on tuning.refit_epochs: both refits read one Optuna study
-    study_name = search_key(_with_refit(spec, "full"), role, data_key, prep.fingerprint, fits.agent_dofs)
     space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-        study = _run_trials(fits, storage, study_name, space, batched)
+        study = _run_trials(fits, storage, key, space, batched)  # the study is named by the stage key
         trials = _collect_trials(study, role, spec.n_folds)
         done = [t for t in trials if t["state"] == "COMPLETE"]
         if not done:

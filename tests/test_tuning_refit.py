@@ -63,7 +63,7 @@ def test_the_search_stage_refits_for_the_chosen_trials_median_best_epoch(tmp_pat
 
     limit_threads(1)
     metas = {}
-    for mode in ("search", "full"):  # one storage: the full refit reuses the search's trials
+    for mode in ("search", "full"):  # two studies (named by their stage keys) with the same seeded trials
         spec = _tiny_spec(tmp_path, f"tuning.refit_epochs={mode}", "tuning.space.lr.low=0.05")
         _, prep, data_key = load_prepared(spec)
         storage = open_cell_storage(spec)
@@ -81,7 +81,6 @@ def test_the_search_stage_refits_for_the_chosen_trials_median_best_epoch(tmp_pat
         assert meta["refit_epochs"] == {"mode": mode, "best_epochs": best["best_epochs"], "epochs": expected}
         assert len(meta["history"]) == expected  # the refit's training rows, one per epoch it trained
     assert metas["search"]["trials"] == metas["full"]["trials"]
-    assert len(storage.get_all_studies()) == 1
 
 
 def test_refit_epochs_full_keeps_the_keys_it_had():
