@@ -176,15 +176,6 @@ def search_batched(spec: CellSpec) -> bool:
     return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
 
 
-def _with_refit(spec: CellSpec, mode: str) -> CellSpec:
-    """``spec`` with ``tuning.refit_epochs=mode``."""
-    import dataclasses
-
-    config = dict(spec.extra.get("config") or {})
-    config["tuning"] = {**(config.get("tuning") or {}), "refit_epochs": mode}
-    return dataclasses.replace(spec, extra={**spec.extra, "config": config})
-
-
 def refit_mode(spec: CellSpec) -> str:
     """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
     return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
@@ -364,14 +355,13 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
         key = stage_key(role, STAGE_VERSIONS[role], {"refit_of": key, "params": dict(fixed_params),
                                                          "best_epochs": list(fixed_epochs or [])},
                         fingerprint=prep.fingerprint, seed=spec.seed)
-    # the trials do not depend on tuning.refit_epochs: both refits read one Optuna study
-    study_name = search_key(_with_refit(spec, "full"), role, data_key, prep.fingerprint, fits.agent_dofs)
     space = parse_space(role_space(spec, role))
     batched = search_batched(spec)
 
     def compute(directory: Path):
         t0 = time.perf_counter()
-        trials, best, study = _search_best(fits, storage, study_name, space, batched, fixed_params, fixed_epochs)
+        # the study is named by the stage key (search and full refits run their own, identically seeded trials)
+        trials, best, study = _search_best(fits, storage, key, space, batched, fixed_params, fixed_epochs)
         refit = {"mode": refit_mode(spec), "best_epochs": best.get("best_epochs", []),
                  "epochs": refit_epoch_count(best.get("best_epochs", []), spec.epochs, refit_mode(spec))}
         if refit["mode"] == "search" and not any(e is not None for e in refit["best_epochs"]):
