@@ -17,8 +17,9 @@ import numpy as np
 from regen_bench.baseline_stage import (baseline_metric_rows, baseline_recording_rows, basis_rows,
                                        run_baselines_stage)
 from regen_bench.nets.agents import CONTROLLED, OBSERVED
+from regen_bench.library_stage import run_library_stage
 from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, model_input,
-                                run_library_stage, run_search_stage, search_key)
+                                run_search_stage, search_key)
 
 __all__ = ["DATA_META_KEYS", "outer_plan", "load_prepared", "subsample_recordings", "open_cell_storage",
            "compute_cell"]

@@ -140,7 +140,8 @@ def test_the_slurm_launcher_instantiates_with_parameters_submitit_accepts(tmp_pa
 
 
 def test_thesis_settings_are_defaults_and_variants_one_override_away():
-    from regen_bench.stages import bip_config, role_space
+    from regen_bench.library_stage import bip_config
+    from regen_bench.stages import role_space
 
     spec = spec_from_config(_strip_hydra(_compose([])))
     # BIP: the observed agent only (thesis); anchoring on the robot's pose is bip=anchored

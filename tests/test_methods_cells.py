@@ -1,4 +1,4 @@
-"""The method axes end to end: README's worked generator, the regressor and the BIP library with the
+"""The method axes end to end: the docs' worked generator (docs/methods/adding.md), the regressor and the BIP library with the
 linear recogniser, at the smoke profile through the CLI; records of one format; the leaderboard."""
 
 import json
@@ -13,12 +13,12 @@ import pytest
 from regen_bench.methods.docs import extract_code_block
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"  # docs/methods.md after the docs move: extract_code_block takes the path
+README = ROOT / "docs" / "methods" / "adding.md"  # the page that documents the worked example
 
 
 @pytest.fixture(scope="module")
 def methods_run(tmp_path_factory):
-    """README's example files, then ``-m recognizer=linear generator=elapsed_mean,regressor,bip``."""
+    """The docs page's example files, then ``-m recognizer=linear generator=elapsed_mean,regressor,bip``."""
     tmp = tmp_path_factory.mktemp("methods")
     (tmp / "my_methods").mkdir()
     (tmp / "my_methods" / "__init__.py").write_text("")

@@ -17,7 +17,7 @@ from regen_bench.nets import Classifier, limit_threads
 from regen_bench.pipeline import BipConfig, GateConfig, RawPerception, ReGenPipeline, build_library, collect_demos
 from regen_bench.pipeline.artifacts import load_library, save_library
 from regen_bench.pipeline.library import SINGLE_CLASS, collect_single
-from regen_bench.stages import library_key
+from regen_bench.library_stage import library_key
 from regen_bench.validation import ConfigError
 
 CANDIDATES = (("gaussian", 3, 0.08), ("polynomial", 3, None))

@@ -26,7 +26,7 @@ def _anchor_of(option: str) -> bool:
     from hydra import compose, initialize_config_module
 
     from regen_bench.app import spec_from_config
-    from regen_bench.stages import bip_config
+    from regen_bench.library_stage import bip_config
 
     with initialize_config_module(version_base="1.3", config_module="regen_bench.conf"):
         cfg = compose("config", overrides=[f"bip={option}"])

@@ -1,4 +1,4 @@
-"""Method axes: recognisers and generators as one class and one YAML each (README "Adding a method").
+"""Method axes: recognisers and generators as one class and one YAML each (docs/methods/adding.md "Adding a method").
 
 :mod:`~regen_bench.methods.protocols` (the interfaces), :mod:`~regen_bench.methods.registry`
 (generators by name or ``generator.factory``), :mod:`~regen_bench.methods.pipeline` (a pair as a

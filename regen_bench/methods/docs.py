@@ -1,4 +1,4 @@
-"""Code blocks of the documentation, so a test can run what the docs show (README "Adding a method")."""
+"""Code blocks of the documentation, so a test can run what the docs show (docs/methods/adding.md "Adding a method")."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ __all__ = ["extract_code_block"]
 
 def extract_code_block(markdown: str | Path, title: str) -> str:
     """The body of the fenced block whose info string has ``title="<title>"`` in the markdown file
-    ``markdown`` (README.md today, docs/methods.md after the move); ValueError when there is none or
+    ``markdown`` (e.g. docs/methods/adding.md); ValueError when there is none or
     several, naming the file."""
     text = Path(markdown).read_text(encoding="utf-8")
     pattern = re.compile(r"^(`{3,})[^\n]*title=\"" + re.escape(title) + r"\"[^\n]*\n(.*?)^\1\s*$",

@@ -3,7 +3,7 @@
 ``model.kind`` (the recognition axis, also ``recognizer=<name>``): the three
 networks and ``linear``. ``generator.name``: ``bip`` (the gated BIP library,
 settings in ``bip.*``), ``promp``, ``regressor``, or any name with a
-``generator.factory: "package.module:callable"`` (README "Adding a method").
+``generator.factory: "package.module:callable"`` (docs/methods/adding.md "Adding a method").
 """
 
 from __future__ import annotations

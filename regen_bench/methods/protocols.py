@@ -1,4 +1,4 @@
-"""The two axes of a method: a recogniser and a generator (README "Adding a method").
+"""The two axes of a method: a recogniser and a generator (docs/methods/adding.md "Adding a method").
 
 Shapes: ``D_o`` observed-agent DOFs, ``D_c`` controlled-agent DOFs, ``K``
 classes of the setting (NoSeg: interactions; Seg/SegW: segments), ``T`` steps.

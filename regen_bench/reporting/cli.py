@@ -18,11 +18,8 @@ from __future__ import annotations
 
 import argparse
 import logging
-import multiprocessing
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
@@ -31,6 +28,7 @@ import pandas as pd
 from regen_bench.reporting.collect import ReportError, Results, config_label, load_results
 from regen_bench.reporting.findings_table import findings_tables
 from regen_bench.reporting.index import Artifact, write_index
+from regen_bench.reporting.jobs import make_pool, render_examples, render_gif, submit_job
 from regen_bench.reporting.mlflow_export import DEFAULT_TRACKING_URI, export_records
 from regen_bench.reporting.outdir import OutDirError, claim_out_dir, default_out_dir, remove_stale_files
 from regen_bench.reporting.provenance import revision_statement
@@ -115,13 +113,13 @@ def _submit_config_jobs(report: _Report, results: Results, pool, animations: boo
             sfx = f"_{_slug(data)}" if several else ""
             label = config_label(cfg["model"], cfg["segmentation"], cfg["variant"])
             stem = f"examples_{_config_slug(cfg)}{sfx}"
-            example_jobs.append((data, label, _submit(pool, _render_examples, ex, label,
+            example_jobs.append((data, label, submit_job(pool, render_examples, ex, label,
                                                       report.figures_dir, stem)))
             if animations and not ex.empty:
                 example = ex.sort_values("index").iloc[0]
                 path = report.anim_dir / f"{_config_slug(cfg)}{sfx}.gif"
-                gif_jobs.append((data, label, example, _submit(
-                    pool, _render_gif, example, path, f"{label}: {example['class']}", max_frames)))
+                gif_jobs.append((data, label, example, submit_job(
+                    pool, render_gif, example, path, f"{label}: {example['class']}", max_frames)))
     return example_jobs, gif_jobs
 
 
@@ -281,7 +279,7 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     several = len(results.datasets) > 1
     report = _Report(claim_out_dir(out), figures)
     has_configs = any((results.configurations(d)["status"] == "done").any() for d in results.datasets)
-    pool = _pool(jobs) if figures and has_configs else None
+    pool = make_pool(jobs) if figures and has_configs else None
     try:
         example_jobs, gif_jobs = _submit_config_jobs(report, results, pool, animations, max_frames, several)
         confusion_rows = []
@@ -300,46 +298,6 @@ def build_report(dirs: Sequence[str | Path], out: str | Path, *, figures: bool =
     remove_stale_files(report.out, written)
     log.info("report: %d files in %.1f s under %s", len(written), time.perf_counter() - t0, report.out)
     return written
-
-
-class _Done:
-    """A finished job when no pool is used (same ``result()`` as a Future)."""
-
-    def __init__(self, value):
-        self._value = value
-
-    def result(self):
-        return self._value
-
-
-def _pool(jobs: int | None):
-    if jobs is None:
-        jobs = min(2, os.cpu_count() or 1)
-    if jobs <= 1:
-        return None
-    try:
-        ctx = multiprocessing.get_context("fork")  # workers inherit the imported modules
-    except ValueError:
-        return None
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
-
-
-def _submit(pool, fn, *args):
-    return pool.submit(fn, *args) if pool is not None else _Done(fn(*args))
-
-
-def _render_examples(ex: pd.DataFrame, label: str, figures_dir: Path, stem: str) -> list[Path]:
-    from regen_bench.reporting import figures as F
-
-    with F.figure_style():
-        fig = F.examples_figure(ex, label)
-        return F.save_figure(fig, figures_dir, stem) if fig is not None else []
-
-
-def _render_gif(example: pd.Series, path: Path, title: str, max_frames: int) -> Path:
-    from regen_bench.reporting.animation import animate_example
-
-    return animate_example(example, path, title=title, max_frames=max_frames)
 
 
 def _table_order(path: Path) -> int:

@@ -18,7 +18,7 @@ update per observation and speed, exact for this linear Gaussian model);
 
 Pure numpy; the movement_primitives package is not used (its ProMP conditions
 all DOFs at one via-point and has no observation likelihood for the phase:
-README "Adding a method").
+docs/methods/adding.md "Adding a method").
 """
 
 from __future__ import annotations
