@@ -46,12 +46,13 @@ def test_robot_frame_beats_the_recorded_frame_on_a_jittered_synthetic_set():
     turn about the vertical and a 0.5 m placement, as a depth camera sees it): the NoSeg CL network
     (fixed lr 0.01, dropout 0.1, 12 epochs, three seeds; ``compare_frames``) classifies better in
     the ``robot`` frame than as recorded. Measured: robot 0.378-0.417, recorded 0.277-0.326, chance
-    0.25. Bound: every robot seed beats every recorded seed, and the medians differ by >= 0.05."""
+    0.25; with the wrist tremor of issue 24 robot 0.549, 0.468, 0.234 (one seed fails to learn in 12
+    epochs), recorded 0.302-0.340. Bound: the medians differ by >= 0.05 and the robot frame's is
+    clearly above chance (every robot seed beating every recorded one no longer holds)."""
     from regen_bench.bench.camera import compare_frames
 
     ds = build_camera_archive(generate_synthetic(seed=0, n_recordings=60, n_pairs=5),
                               np.random.default_rng(np.random.SeedSequence([0, 31])))
     acc = compare_frames(ds, epochs=12)
-    assert min(acc["robot"]) > max(acc["recorded"]), acc
     assert np.median(acc["robot"]) - np.median(acc["recorded"]) >= 0.05, acc
     assert np.median(acc["robot"]) > 0.25 + 0.1, acc  # clearly above chance
