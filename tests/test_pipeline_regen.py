@@ -102,9 +102,10 @@ def test_streaming_equals_batch_step_by_step(prep):
         # the networks run in float32: whole-sequence and step-wise passes round differently, and over
         # the long continuous-cycle recordings (up to 90 steps) the filter amplifies that rounding in the
         # phase (measured up to 7e-4, seed 0; 2.6e-3 with the partial demos' prior fill-in of library
-        # stage 3) and the commands (measured up to 4.7e-4; 4e-5 or less on three of the four recordings)
-        np.testing.assert_allclose(batch.phases, phases, rtol=0, atol=5e-3, equal_nan=True)
-        np.testing.assert_allclose(batch.commands, cmds, rtol=0, atol=1e-3)
+        # stage 3, 5.9e-3 on the synthetic set with wrist tremor) and the commands (measured up to
+        # 4.7e-4, 1.7e-3 with the tremor); a non-causal or wrongly fed step differs by 0.1 or more
+        np.testing.assert_allclose(batch.phases, phases, rtol=0, atol=1e-2, equal_nan=True)
+        np.testing.assert_allclose(batch.commands, cmds, rtol=0, atol=3e-3)
         assert (secs > 0).all()
     assert (prims >= 0).any(), "with y_threshold 0 the gate infers at every step"
 
