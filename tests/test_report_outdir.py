@@ -43,6 +43,22 @@ def test_rebuild_removes_the_files_of_the_previous_run(tmp_path):
     assert not [p for p in out.rglob("*") if p.is_dir() and not any(p.iterdir())], "emptied folders stay"
 
 
+def test_a_nested_report_is_left_alone_by_the_outer_rebuild(tmp_path):
+    """report/methods (the methods grid's own report) survives a rebuild of report/, and the
+    outer report's stale files still go."""
+    results = tmp_path / "results"
+    write_fake_sweep(results, sweep="a", data="nuisi", models=("cl",), segmentations=("seg",),
+                     failed=False, bench=False)
+    out, inner = tmp_path / "out", tmp_path / "out" / "methods"
+    assert main([str(results), "--out", str(out), "--tables-only"]) == 0
+    assert main([str(results), "--out", str(inner), "--tables-only"]) == 0
+    inner_files = _files(inner)
+    (out / "stale.md").write_text("old\n")
+    assert main([str(results), "--out", str(out), "--tables-only"]) == 0
+    assert _files(inner) == inner_files and (inner / MARKER).is_file()
+    assert not (out / "stale.md").exists()
+
+
 def test_a_foreign_non_empty_folder_is_refused_and_left_alone(tmp_path, capsys):
     results = tmp_path / "results"
     write_fake_sweep(results, models=("cl",), segmentations=("seg",), failed=False, bench=False)

@@ -53,14 +53,18 @@ def claim_out_dir(out: str | os.PathLike) -> Path:
 def remove_stale_files(out: str | os.PathLike, written: Iterable[str | os.PathLike]) -> list[Path]:
     """Delete the files under the owned folder ``out`` that are not in ``written``; returns them.
 
-    Emptied sub-folders go too. Does nothing (returns ``[]``) without the marker.
+    Emptied sub-folders go too; a sub-folder with a marker of its own is another report's (e.g.
+    ``report/methods``) and is left alone. Does nothing (returns ``[]``) without the marker.
     """
     out = Path(out)
     if not (out / MARKER).is_file():
         return []
     keep = {os.path.abspath(p) for p in written} | {os.path.abspath(out / MARKER)}
+    nested = [p.parent for p in out.rglob(MARKER) if p.parent != out]
     removed = []
     for path in sorted(out.rglob("*")):
+        if any(n in path.parents for n in nested):
+            continue
         if (path.is_file() or path.is_symlink()) and os.path.abspath(path) not in keep:
             path.unlink()
             removed.append(path)

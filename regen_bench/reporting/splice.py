@@ -98,6 +98,8 @@ def _registry() -> dict[str, Block]:
         blocks[f"{data}_4_3"] = Block(f"table_4_3_{data}", rows=_thesis_setting(data))
         blocks[f"{data}_4_4"] = Block(f"table_4_4_{data}", rows=_thesis_setting(data))
         blocks[f"{data}_findings"] = Block("findings", rows=_thesis_findings(data), caption=False)
+        # the methods grid's leaderboard: report/methods, rendered from results/methods (its own report)
+        blocks[f"methods_{data}_leaderboard"] = Block(f"../methods/tables/leaderboard_{data}")
     return blocks
 
 
