@@ -21,7 +21,7 @@ from regen_bench.library_stage import run_library_stage
 from regen_bench.stages import (CellSpec, derive_seed, load_search, model_agent_dofs, model_input,
                                 run_search_stage, search_key)
 
-__all__ = ["DATA_META_KEYS", "outer_plan", "load_prepared", "subsample_recordings", "open_cell_storage",
+__all__ = ["DATA_META_KEYS", "outer_plan", "classification_recording_rows", "load_prepared", "subsample_recordings", "open_cell_storage",
            "compute_cell"]
 
 log = logging.getLogger("regen_bench")
@@ -148,7 +148,7 @@ def _representations(perception, nets: dict, prep):
             [enc.encode(net_input(x), agent=CONTROLLED).astype(np.float64) for x in prep.controlled])
 
 
-def _classification_recording_rows(spec, s, perception, prep, test) -> list[dict]:
+def classification_recording_rows(spec, s, perception, prep, test) -> list[dict]:
     """per_recording.csv rows of Table 4.3's NN accuracy and CEL, one per test recording."""
     from regen_bench.evaluation.recording_metrics import classification_values, recording_rows
 
@@ -182,7 +182,7 @@ def _evaluate_seed(spec, cache, s, searches, prep, data_key, job_dir, stages, ro
     test = list(prep.test_idx)
     for name, part in network_rows(spec, s, perception, nets, prep, test).items():  # Table 4.3
         rows[name].extend(part)
-    rows["per_recording"].extend(_classification_recording_rows(spec, s, perception, prep, test))
+    rows["per_recording"].extend(classification_recording_rows(spec, s, perception, prep, test))
     # Table 4.4: pipeline metrics, optimal and NN classification
     pip_m, generated = evaluate_pipeline_cached(cache, spec, pipe, prep, test, lkey, stages, s)
     metric_rows, recording_rows = pipeline_rows(spec, s, pip_m, test)

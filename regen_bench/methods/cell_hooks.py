@@ -44,7 +44,8 @@ def run_generator_stages(cache, spec, prep, data_key: str, storage, stages: list
 
 def evaluate_generator_seed(spec, s: int, perception, nets: dict, prep, searches: dict, rows: dict):
     """Tables 4.3 and 4.4 of refit seed ``s`` with the cell's generator; returns the NN generations."""
-    from regen_bench.evaluation.cell_metrics import metric_row, network_rows
+    from regen_bench.cell import classification_recording_rows
+    from regen_bench.evaluation.cell_metrics import network_rows, phase_trace_rows, pipeline_rows
     from regen_bench.evaluation.evaluate import evaluate_pipeline
     from regen_bench.methods.pipeline import MethodPipeline
     from regen_bench.pipeline import GateConfig
@@ -64,8 +65,11 @@ def evaluate_generator_seed(spec, s: int, perception, nets: dict, prep, searches
         pipe, observed=[prep.observed[i] for i in test], controlled=[prep.controlled[i] for i in test],
         controlled_m=[prep.raw_controlled[i] for i in test], observed_m=[prep.raw_observed[i] for i in test],
         targets=[prep.targets[i] for i in test], fps=prep.fps, controlled_unit=prep.controlled_unit)
-    for mode, mets in results.items():  # Table 4.4, optimal and NN classification
-        rows["metrics"].extend(metric_row(spec, s, "4.4", mode, m, v) for m, v in mets.items())
+    # Table 4.4 (optimal and NN classification), per-recording values and phase traces as for the BIP
+    metric_rows, recording_rows = pipeline_rows(spec, s, results, test)
+    rows["metrics"].extend(metric_rows)
+    rows["per_recording"].extend(recording_rows + classification_recording_rows(spec, s, perception, prep, test))
+    rows["phase_trace"].extend(phase_trace_rows(spec, s, results, prep, test))
     log.info("%s seed %d: generator %s, MSE %.4f (NN), %.4f (optimal)", spec.cell, s, spec.generator_name,
              results["nn"]["bip_mse"], results["optimal"]["bip_mse"])
     return generated["nn"]
