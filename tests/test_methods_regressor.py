@@ -74,3 +74,19 @@ def test_the_training_set_holds_both_agents_and_the_model_round_trips(tmp_path):
     assert float(terms["loss"].detach()) == pytest.approx(
         np.mean(np.concatenate([((model.predict(prep.observed[i]) - prep.controlled[i]) ** 2).mean(1)
                                 for i in (0, 1)])), rel=1e-5)
+
+
+def test_a_saved_regressor_loads_in_a_process_that_never_imported_it(tmp_path):
+    """A resumed sweep loads the cached regressor before anything imports its module."""
+    import subprocess
+    import sys
+
+    from regen_bench.methods.generators.regressor import RecurrentRegressor
+    from regen_bench.nets.io import save_model
+
+    save_model(RecurrentRegressor(3, 2, hidden=4), tmp_path / "model_s0.pt")
+    code = ("import sys; from regen_bench.nets.io import load_model; "
+            "assert 'regen_bench.methods.generators.regressor' not in sys.modules; "
+            f"m = load_model({str(tmp_path / 'model_s0.pt')!r}); print(type(m).__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "RecurrentRegressor", out.stderr[-2000:]

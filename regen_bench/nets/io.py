@@ -8,6 +8,7 @@ the sidecar on the CPU (or ``map_location``) in eval mode.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from pathlib import Path
@@ -22,6 +23,9 @@ __all__ = ["save_model", "load_model", "sidecar_path", "MODEL_CLASSES"]
 
 FORMAT_VERSION = 1
 MODEL_CLASSES: dict[str, type[nn.Module]] = {"RWAE": RWAE, "Classifier": Classifier}
+#: model classes defined outside ``nets`` that register themselves on import: a cached checkpoint
+#: can be loaded before anything imported them (a resumed sweep), so load_model imports them
+_REGISTERING_MODULES = {"RecurrentRegressor": "regen_bench.methods.generators.regressor"}
 
 
 def sidecar_path(path: str | os.PathLike) -> Path:
@@ -57,6 +61,8 @@ def load_model(path: str | os.PathLike, map_location: str | torch.device = "cpu"
         raise ValueError(f"load_model: expected {path} and its sidecar {side}; "
                          f"found model={path.is_file()}, sidecar={side.is_file()}")
     meta = json.loads(side.read_text())
+    if meta.get("class") in _REGISTERING_MODULES and meta["class"] not in MODEL_CLASSES:
+        importlib.import_module(_REGISTERING_MODULES[meta["class"]])
     cls = MODEL_CLASSES.get(meta.get("class"))
     if cls is None or meta.get("format") != FORMAT_VERSION:
         raise ValueError(f"{side}: unknown class {meta.get('class')!r} or format "
