@@ -181,7 +181,9 @@ def test_regen_report_compare_prints_paired_differences(kfold, tmp_path, capsys)
     per.to_csv(other / "per_recording.csv", index=False)
     assert report_main(["--compare", str(kfold.parent), str(other.parent)]) == 0
     out = capsys.readouterr().out
-    assert "paired by test recording" in out and "Holm over the 6 rows" in out
+    flat = " ".join(out.split())  # the header wraps with the length of the temporary paths
+    n_rows = sum(1 for x in out.splitlines() if x.startswith(kfold.name + " "))  # one per shared metric
+    assert n_rows >= 6 and "paired by test recording" in flat and f"Holm over the {n_rows} rows" in flat
     line = next(x for x in out.splitlines() if " nn " in x and "accuracy" in x)
     assert "0.25" in line and line.split()[3] == "24"            # 24 test recordings, A - B = 0.25
     same = next(x for x in out.splitlines() if " linear " in x and "cel" in x)

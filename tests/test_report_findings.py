@@ -304,7 +304,8 @@ def test_variant_sweeps_of_real_records_pair_with_the_default_run(tmp_path):
     assert list(zip(six_b["a_variant"], six_b["b_variant"], six_b["a_segmentation"])) == [
         ("filter=enkf", "", "seg"), ("filter=enkf", "", "noseg")]
     assert six_b["difference"].tolist() == [0.0, 0.0]  # copies of the same records
-    assert set(six_b["verdict"]) == {"inconclusive (single run)"}
+    # the smoke records carry per_recording.csv: paired by test recording, identical copies give d = 0
+    assert set(six_b["verdict"]) == {"inconclusive"}
     six_a = frame[frame["finding"] == "6a"]  # single (enkf) pairs with the gated run of its filter
     assert list(zip(six_a["a_variant"], six_a["b_variant"], six_a["a_model"])) == [
         ("filter=enkf", "filter=enkf library=single", "cl")]
