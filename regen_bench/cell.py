@@ -215,9 +215,9 @@ def _compute_fold(spec: CellSpec, fold: int, cache, storage, job_dir: Path, fixe
     baselines, bhit, bkey = run_baselines_stage(cache, spec, prep)
     stages.append(_stage_row("baselines", bkey, bhit))
     from regen_bench.evaluation.cell_metrics import baseline_median_rows
-    from regen_bench.evaluation.cell_metrics import baseline_recording_rows as bip_baseline_rows
+    from regen_bench.evaluation.cell_metrics import trajectory_baseline_rows
 
-    per_rec = bip_baseline_rows(spec, prep, list(prep.test_idx))  # hold / class_mean per recording
+    per_rec = trajectory_baseline_rows(spec, prep, list(prep.test_idx))  # hold / class_mean per recording
     rows = {"metrics": baseline_metric_rows(spec, baselines) + baseline_median_rows(spec, per_rec),
             "per_class": [], "confusion": [], "basis": [], "phase_trace": [],
             "per_recording": baseline_recording_rows(spec, baselines, prep) + per_rec}  # + linear / majority
@@ -276,9 +276,5 @@ def _write_rows(path: Path, rows: list[dict], columns: list[str]) -> None:
 
 def _write_basis(out: Path, basis: list[dict]) -> None:
     """bip_basis.csv: the basis BIC chose per class primitive and refit seed."""
-    import pandas as pd
-
-    from regen_bench.tracking.records import write_csv
-
     columns = ["cell", "seed", "class", "basis", "n_demos"] + (["fold"] if basis and "fold" in basis[0] else [])
-    write_csv(out / "bip_basis.csv", pd.DataFrame(basis, columns=columns))
+    _write_rows(out / "bip_basis.csv", basis, columns)

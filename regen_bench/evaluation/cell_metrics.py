@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["metric_row", "network_rows", "evaluate_pipeline_cached", "pipeline_rows", "baseline_recording_rows",
+__all__ = ["metric_row", "network_rows", "evaluate_pipeline_cached", "pipeline_rows", "trajectory_baseline_rows",
            "baseline_median_rows", "phase_trace_rows", "PER_RECORDING_METRICS"]
 
 #: the per-recording values of a classification mode (``per_recording.csv``'s ``metric``)
@@ -100,7 +100,7 @@ def pipeline_rows(spec, seed: int, results: dict, test) -> tuple[list[dict], lis
     return metrics, per_rec
 
 
-def baseline_recording_rows(spec, prep, test) -> list[dict]:
+def trajectory_baseline_rows(spec, prep, test) -> list[dict]:
     """Per-recording controlled-agent MSE of the ``hold`` and ``class_mean`` baselines (seed 0:
     they do not depend on the refit seed), the same predictions as
     :func:`~regen_bench.evaluation.baselines.compute_baselines`."""
@@ -120,7 +120,7 @@ def baseline_recording_rows(spec, prep, test) -> list[dict]:
 
 def baseline_median_rows(spec, recording_rows: list[dict]) -> list[dict]:
     """Table 4.4 rows ``hold_mse_median`` / ``mean_mse_median`` (beside each classification mode,
-    like the other baseline rows) from :func:`baseline_recording_rows`."""
+    like the other baseline rows) from :func:`trajectory_baseline_rows`."""
     import numpy as np
 
     out = []
