@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
+from regen_bench.net_options import (cls_weight, model_agent_dofs, model_input, refit_mode, search_batched,
+                                      sequences_for)
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "model_input", "refit_mode", "run_search_stage",
            "search_batched", "model_agent_dofs", "STAGE_VERSIONS"]
@@ -97,36 +99,7 @@ def derive_seed(seed: int, *parts) -> int:
     return int(np.random.SeedSequence(words).generate_state(1)[0] % (2**31 - 1))
 
 
-def sequences_for(prep, idx, both_agents: bool, input_mode: str = "absolute"):
-    """Per-recording network inputs, targets and agent ids (0 observed, 1 controlled).
 
-    both_agents: the shared encoder is trained on the observed AND the
-    controlled agent's sequences (thesis 3.2.2), each with the per-frame targets.
-    input_mode: ``model.input`` (:func:`regen_bench.nets.inputs.transform_input`, per agent and recording).
-    Returns (list of ``(T_i, D_a')``, list of ``(T_i,)``, list of agent ids).
-    """
-    from regen_bench.nets.inputs import transform_input
-
-    agents = (0, 1) if both_agents else (0,)  # per recording: observed, then controlled
-    xs = [transform_input((prep.observed, prep.controlled)[a][i], input_mode) for i in idx for a in agents]
-    return xs, [prep.targets[i] for i in idx for _ in agents], [a for _ in idx for a in agents]
-
-
-def model_agent_dofs(spec: CellSpec, prep) -> tuple[int, int] | None:
-    """``model.agent_layers`` on the prepared data: RWAE per-agent DOFs (D_o, D_c), or None (shared; CL)."""
-    from regen_bench.nets.agents import resolve_agent_dofs
-    from regen_bench.nets.inputs import input_width
-    if spec.model_kind not in ("mtl_rwae", "rwae_cl"):
-        return None
-    mode = ((spec.extra.get("config") or {}).get("model") or {}).get("agent_layers", "auto")
-    width = input_width(prep.observed[0].shape[1], model_input(spec)), input_width(prep.controlled[0].shape[1],
-                                                                                   model_input(spec))
-    return resolve_agent_dofs(str(mode), *width)
-
-
-def model_input(spec: CellSpec) -> str:
-    """``model.input`` (default ``absolute``, the thesis): what every network reads of a frame."""
-    return str(((spec.extra.get("config") or {}).get("model") or {}).get("input", "absolute"))
 
 
 def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
@@ -140,6 +113,8 @@ def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
         cfg["input"] = model_input(spec)
     if refit_mode(spec) != "full":  # full: the refit as it was, under the keys it had
         cfg["refit_epochs"] = refit_mode(spec)
+    if cls_weight(spec, role) != 1.0:  # eq. 3.2's weight keeps the keys as they were
+        cfg["cls_weight"] = cls_weight(spec, role)
     if role in ("rwae", "mtl"):
         cfg.update(recon=spec.recon, imq_scale=spec.imq_scale)
         if agent_dofs is not None:  # only when it changes the model: shared-layer keys stay as they were
@@ -161,20 +136,6 @@ def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str, 
     return stage_key(role, STAGE_VERSIONS[role], _search_config(spec, role, agent_dofs), fingerprint=fp,
                      seed=spec.seed)
 
-
-def search_batched(spec: CellSpec) -> bool:
-    """``tuning.batched`` (default true): train a search's fits as one batch of members.
-
-    Not part of any stage key: batched and one-at-a-time fits equal each other
-    within float rounding (tests/test_nets_batched.py), like runs on different
-    thread counts, so either may fill or reuse the cache.
-    """
-    return bool(((spec.extra.get("config") or {}).get("tuning") or {}).get("batched", True))
-
-
-def refit_mode(spec: CellSpec) -> str:
-    """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
-    return str(((spec.extra.get("config") or {}).get("tuning") or {}).get("refit_epochs", "search"))
 
 
 class _SearchFits:
@@ -208,7 +169,7 @@ class _SearchFits:
                          lam=float(params.get("lam", 1.0)), lr=float(params["lr"]),
                          dropout=float(params["dropout"]), hidden=self.spec.hidden,
                          recon=self.spec.recon, mmd_scale_by_dim=self.spec.imq_scale == "dim",
-                         agent_dofs=self.agent_dofs)
+                         agent_dofs=self.agent_dofs, cls_weight=cls_weight(self.spec, self.role))
 
     def train_config(self, seed: int, desc: str):
         from regen_bench.nets import TrainConfig
@@ -376,7 +337,8 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
             for h in res.history:
                 histories.append({"seed": s, "role": role, **h})
             if role != "classifier":
-                shares.append({"seed": s, **loss_shares(res.history, float(best["params"].get("lam", 1.0)))})
+                shares.append({"seed": s, **loss_shares(res.history, float(best["params"].get("lam", 1.0)),
+                                                        cls_weight(spec, role))})
         save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories,
                                               "refit_epochs": refit, "loss_shares": shares,
                                               "search_history": [] if study is None else search_history(study, role, spec.n_folds)})

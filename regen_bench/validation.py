@@ -236,7 +236,8 @@ CHECKS: dict[str, list] = {
               # = regen_bench.nets.agents.AGENT_LAYER_MODES (literal here: validation runs before torch loads)
               one_of("agent_layers", ("auto", "always", "never"), optional=True),
               # = regen_bench.nets.inputs.INPUT_MODES (literal: validation runs before torch loads)
-              one_of("input", ("absolute", "displacement", "both"), optional=True), recognizer_problems],
+              one_of("input", ("absolute", "displacement", "both"), optional=True),
+              number("cls_weight", low=0, low_open=True, optional=True), recognizer_problems],
     "generator": generator_rules(),  # regen_bench.methods.options
     "segmentation": [text("name"), one_of("setting", ("seg", "segw", "noseg")),
                      number("zcv_threshold", low=0, low_open=True, optional=True, nullable=True),

@@ -172,6 +172,8 @@ def test_thesis_settings_are_defaults_and_variants_one_override_away():
     assert model_input(spec_from_config(_strip_hydra(_compose(["model.input=displacement"])))) == "displacement"
     with pytest.raises(ValueError, match="model.input"):
         spec_from_config(_strip_hydra(_compose(["model.input=relative"])))
+    # the MTL RWAE's loss weighs the CEL 1 (eq. 3.2); model.cls_weight=W tips it towards the head
+    assert _strip_hydra(_compose(["model=mtl_rwae"])).model.cls_weight == 1.0
     # the refit stops where the search did (Table A.1 note); tuning.refit_epochs=full trains to the end
     assert refit_mode(spec) == "search" == refit_mode(spec_from_config(_strip_hydra(_compose(["tuning=log_lr"]))))
     assert refit_mode(spec_from_config(_strip_hydra(_compose(["tuning.refit_epochs=full"])))) == "full"

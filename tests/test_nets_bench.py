@@ -51,16 +51,20 @@ def test_bench_nets_table_puts_the_linear_baseline_beside_each_variant(tmp_path)
 
     from regen_bench.bench.nets import collect_table, format_table
 
-    for seed, (nn, linear) in enumerate([(0.8, 0.7), (0.6, 0.7)]):
-        cell = tmp_path / "results" / f"synthetic-displacement-search-s{seed}" / "cl-noseg"
+    runs = [("synthetic-displacement-search-s0", 0.8, 0.7), ("synthetic-displacement-search-s1", 0.6, 0.7),
+            ("synthetic-displacement-search-w10-s0", 0.75, 0.7)]  # model.cls_weight=10
+    for seed, (sweep, nn, linear) in enumerate(runs):
+        cell = tmp_path / "results" / sweep / "cl-noseg"
         cell.mkdir(parents=True)
         rows = [("4.3", c, "accuracy", v) for c, v in (("nn", nn), ("linear", linear), ("majority", 0.3))]
         rows.append(("4.4", "nn", "accuracy", 9.0))  # another table's row is not read
         pd.DataFrame(rows, columns=["table", "classification", "metric", "value"]).to_csv(cell / "metrics.csv")
         (cell / "record.json").write_text(json.dumps({"refit_epochs": {"classifier": {"epochs": 5 + seed}}}))
     frame = collect_table(tmp_path)
-    assert frame[["input", "refit", "seed", "epochs"]].values.tolist() == [["displacement", "search", 0, 5],
-                                                                           ["displacement", "search", 1, 6]]
-    line = format_table(frame).splitlines()[-1]
-    assert line == ("| synthetic | cl-noseg | displacement | search | 0,1 | 5/6 | 0.700 ± 0.141 | 0.700 ± 0.000 "
-                    "| 0.300 ± 0.000 | 1/2 |")
+    assert frame[["input", "refit", "cls_weight", "seed", "epochs"]].values.tolist() == [
+        ["displacement", "search", 1.0, 0, 5], ["displacement", "search", 1.0, 1, 6],
+        ["displacement", "search", 10.0, 0, 7]]
+    lines = format_table(frame).splitlines()
+    assert lines[-2:] == ["| synthetic | cl-noseg | displacement | search | 1 | 0,1 | 5/6 | 0.700 ± 0.141 | "
+                          "0.700 ± 0.000 | 0.300 ± 0.000 | 1/2 |",
+                          "| synthetic | cl-noseg | displacement | search | 10 | 0 | 7 | 0.750 | 0.700 | 0.300 | 1/1 |"]

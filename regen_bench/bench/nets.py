@@ -9,13 +9,16 @@ the epochs each seed's refit trained (``record.json`` ``refit_epochs``).
 
 Options of ``run``: ``--data`` (a conf/data name), ``--models`` (comma list, default
 ``cl,mtl_rwae``), ``--seeds`` (``0-4`` or ``0,2``), ``--inputs`` (default
-``absolute,displacement``), ``--refits`` (default ``search,full``), ``--segmentation`` (default
-``noseg``), then any further Hydra overrides (e.g. ``profile=thesis profile.epochs=100``).
+``absolute,displacement``), ``--refits`` (default ``search,full``), ``--cls-weights`` (default
+``1``: ``model.cls_weight`` of the MTL RWAE; a weight other than 1 names the run ``...-w<weight>-s<seed>``),
+``--segmentation`` (default ``noseg``), then any further Hydra overrides (e.g. ``profile=thesis
+profile.epochs=100``).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import logging
 import os
@@ -41,34 +44,37 @@ def _seeds(text: str) -> list[int]:
 def _run(args, extra: list[str]) -> int:
     root = Path(args.root)
     failed = 0
-    for model in args.models.split(","):
-        for inp in args.inputs.split(","):
-            for refit in args.refits.split(","):
-                for seed in _seeds(args.seeds):
-                    sweep = f"{args.data}-{inp}-{refit}-s{seed}"
-                    cmd = [sys.executable, "-m", "regen_bench", f"data={args.data}", f"model={model}",
-                           f"segmentation={args.segmentation}", f"seed={seed}", f"model.input={inp}",
-                           f"tuning.refit_epochs={refit}", f"paths.results={root / 'results'}",
-                           f"paths.sweeps={root / 'sweeps'}", f"sweep_name={sweep}", "progress=false", *extra]
-                    log.info("%s", " ".join(cmd[1:]))
-                    rc = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}).returncode
-                    failed += rc != 0
+    grid = itertools.product(args.models.split(","), args.inputs.split(","), args.refits.split(","),
+                             args.cls_weights.split(","), _seeds(args.seeds))
+    for model, inp, refit, weight, seed in grid:
+        if float(weight) != 1.0 and model != "mtl_rwae":
+            continue  # the weight is the MTL RWAE's alone
+        tag = "" if float(weight) == 1.0 else f"-w{weight}"
+        cmd = [sys.executable, "-m", "regen_bench", f"data={args.data}", f"model={model}",
+               f"segmentation={args.segmentation}", f"seed={seed}", f"model.input={inp}",
+               f"tuning.refit_epochs={refit}", f"paths.results={root / 'results'}",
+               f"paths.sweeps={root / 'sweeps'}", f"sweep_name={args.data}-{inp}-{refit}{tag}-s{seed}",
+               "progress=false", *([f"model.cls_weight={weight}"] if tag else []), *extra]
+        log.info("%s", " ".join(cmd[1:]))
+        rc = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}).returncode
+        failed += rc != 0
     return 1 if failed else 0
 
 
 def collect_table(root: str | Path) -> pd.DataFrame:
-    """One row per (data, model, input, refit): NN / linear / majority accuracy over seeds."""
+    """One row per (data, model, input, refit, cls_weight, seed): NN / linear / majority accuracy."""
     rows = []
     for path in sorted(Path(root).glob("results/*/*/metrics.csv")):
-        sweep = path.parent.parent.name
-        data, inp, refit, seed = sweep.rsplit("-", 3)
+        parts = path.parent.parent.name.split("-")  # data-input-refit[-w<weight>]-s<seed>
+        data, inp, refit, seed = parts[0], parts[1], parts[2], parts[-1]
+        weight = float(parts[3][1:]) if len(parts) == 5 else 1.0
         m = pd.read_csv(path, dtype={"table": str})
         m = m[(m["table"] == "4.3") & (m["metric"] == "accuracy")]
         acc = {c: float(v) for c, v in zip(m["classification"], m["value"])}
         record = json.loads((path.parent / "record.json").read_text())
         epochs = [v["epochs"] for v in (record.get("refit_epochs") or {}).values() if isinstance(v, dict)]
         rows.append({"data": data, "model": path.parent.name, "input": inp, "refit": refit,
-                     "seed": int(seed[1:]), "nn": acc.get("nn"), "linear": acc.get("linear"),
+                     "cls_weight": weight, "seed": int(seed[1:]), "nn": acc.get("nn"), "linear": acc.get("linear"),
                      "majority": acc.get("majority"), "epochs": max(epochs) if epochs else np.nan})
     return pd.DataFrame(rows)
 
@@ -79,14 +85,17 @@ def format_table(frame: pd.DataFrame) -> str:
         v = np.asarray(v, dtype=float)
         return f"{v.mean():.3f} ± {v.std(ddof=1):.3f}" if v.size > 1 else f"{v.mean():.3f}"
 
-    lines = ["| data | model | model.input | refit_epochs | seeds | refit epochs | NN accuracy | linear | majority "
-             "| NN > linear |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for (data, model, inp, refit), g in frame.groupby(["data", "model", "input", "refit"], sort=True):
+    lines = ["| data | model | model.input | refit_epochs | cls_weight | seeds | refit epochs | NN accuracy | linear "
+             "| majority | NN > linear |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    if "cls_weight" not in frame:
+        frame = frame.assign(cls_weight=1.0)
+    groups = ["data", "model", "input", "refit", "cls_weight"]
+    for (data, model, inp, refit, weight), g in frame.groupby(groups, sort=True):
         g = g.sort_values("seed")
         wins = int((g["nn"] > g["linear"]).sum())
         seeds = ",".join(str(s) for s in g["seed"])
         epochs = "/".join(str(int(e)) for e in g["epochs"] if e == e)
-        lines.append(f"| {data} | {model} | {inp} | {refit} | {seeds} | {epochs} | {ms(g['nn'])} | "
+        lines.append(f"| {data} | {model} | {inp} | {refit} | {weight:g} | {seeds} | {epochs} | {ms(g['nn'])} | "
                      f"{ms(g['linear'])} | {ms(g['majority'])} | {wins}/{len(g)} |")
     return "\n".join(lines)
 
@@ -100,6 +109,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seeds", default="0-4")
     parser.add_argument("--inputs", default="absolute,displacement")
     parser.add_argument("--refits", default="search,full")
+    parser.add_argument("--cls-weights", default="1")
     parser.add_argument("--segmentation", default="noseg")
     args, extra = parser.parse_known_args(argv)
     if args.command == "run":

@@ -232,7 +232,7 @@ def compute_classifier_losses(leaves: list[dict], batches, dropouts, gens, train
 
 def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int, lam,
                           mmd_factor, reduction: str | None = None, agents=None,
-                          agent_dofs=None) -> tuple[dict, torch.Tensor | None]:
+                          agent_dofs=None, cls_weight: float = 1.0) -> tuple[dict, torch.Tensor | None]:
     """Per-member eq. 3.2 terms of stacked RWAE / MTL RWAE members, each ``(M,)``.
 
     p: stacked parameters ``name -> (M, ...)``; x ``(T, M, N, D)``; mask
@@ -240,7 +240,8 @@ def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int,
     None; lam, mmd_factor ``(M,)``; reduction: the reconstruction error over
     DOFs (the members' RWAE ``recon`` option; None: the loss default);
     agents ``(M, N)`` and agent_dofs: agent-specific members (the
-    reconstruction over each sequence's own agent's DOFs). Each
+    reconstruction over each sequence's own agent's DOFs); cls_weight: the CEL's weight in the
+    loss (``model.cls_weight``, one for the stack). Each
     term is the member's mean over its valid frames, as
     :func:`~regen_bench.nets.losses.combine_losses`.
     Returns (terms, logits ``(T, M, N, K)`` or None).
@@ -269,6 +270,6 @@ def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int,
     if logits is not None:
         cel = compute_weighted_cel_per_frame(logits, y, mask, weights)
         terms["cel"] = torch.where(mask, cel, zero).sum((0, 2)) / n_valid
-        total = total + terms["cel"]
+        total = total + (terms["cel"] if cls_weight == 1.0 else cls_weight * terms["cel"])
     terms["loss"] = total
     return terms, logits

@@ -288,13 +288,14 @@ def compute_weighted_cel_per_frame(logits: torch.Tensor, targets: torch.Tensor,
 
 def combine_losses(mask: torch.Tensor, recon: torch.Tensor | None = None,
                    mmd_per_step: torch.Tensor | None = None, lam: float = 1.0,
-                   cel: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                   cel: torch.Tensor | None = None, cls_weight: float = 1.0) -> dict[str, torch.Tensor]:
     """Masked combination of the terms (eq. 3.2, normalised per valid frame).
 
     mask: ``(n_steps, n_seq)`` bool. recon, cel: ``(n_steps, n_seq)`` per
     frame; mmd_per_step: ``(n_steps,)``. Returns scalar tensors ``loss`` and
     each present term (``recon``, ``mmd``, ``cel``), each the mean over valid
-    frames, ``loss = recon + lam * mmd + cel``.
+    frames, ``loss = recon + lam * mmd + cls_weight * cel`` (``model.cls_weight``;
+    1 is eq. 3.2; the ``cel`` term is reported unweighted).
     """
     mf = mask.to(torch.float32 if recon is None else recon.dtype)
     n_valid = mf.sum().clamp_min(1.0)
@@ -309,6 +310,6 @@ def combine_losses(mask: torch.Tensor, recon: torch.Tensor | None = None,
         total = total + lam * out["mmd"]
     if cel is not None:
         out["cel"] = torch.where(mask, cel, torch.zeros_like(cel)).sum() / n_valid
-        total = total + out["cel"]
+        total = total + (out["cel"] if cls_weight == 1.0 else cls_weight * out["cel"])
     out["loss"] = total
     return out

@@ -148,7 +148,8 @@ class _Stack:
         factor = x.new_tensor([2.0 * s.d_z if s.member.params.mmd_scale_by_dim else 1.0
                                for s in part])
         terms, _ = compute_member_losses(p, x, mask, y, weights, noise, self.d_max, lam, factor,
-                                         getattr(part[0].model, "recon", None), ids, agent_dofs)
+                                         getattr(part[0].model, "recon", None), ids, agent_dofs,
+                                         getattr(part[0].model, "cls_weight", 1.0))
         return terms, mask.sum((0, 2))
 
 

@@ -37,6 +37,8 @@ the thesis's, with the same parameters, names and numbers as before.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 import torch.nn as nn
@@ -79,6 +81,7 @@ class RWAE(nn.Module):
     lam: lambda of eq. 2.1. mmd_scale_by_dim: IMQ constants C = 2 D_z c
     (WAE convention) instead of the raw c in {0.1, ..., 10}. recon: ``"sum"``
     (thesis eq. 2.1, squared error summed over DOFs) or ``"mean"`` over DOFs.
+    cls_weight: the weight of the MTL head's CEL in the loss (``model.cls_weight``; 1 = eq. 3.2).
 
     agent_dofs: None (one encoder input and decoder output layer for both
     agents) or per-agent DOFs ``(D_0, D_1)`` with ``n_dofs = max(agent_dofs)``:
@@ -89,7 +92,7 @@ class RWAE(nn.Module):
 
     def __init__(self, n_dofs: int, latent_dim: int = 16, hidden: int = 64, n_classes: int = 0,
                  dropout: float = 0.1, lam: float = 1.0, mmd_scale_by_dim: bool = True,
-                 recon: str = "sum", agent_dofs=None):
+                 recon: str = "sum", agent_dofs=None, cls_weight: float = 1.0):
         super().__init__()
         agent_dofs = _check_agent_dofs(agent_dofs, n_dofs)
         if n_dofs < 1 or latent_dim < 1 or hidden < 1 or n_classes < 0:
@@ -102,6 +105,11 @@ class RWAE(nn.Module):
                            mmd_scale_by_dim=bool(mmd_scale_by_dim), recon=str(recon))
         if agent_dofs is not None:  # absent for the shared model: its sidecar stays as it was
             self.config["agent_dofs"] = list(agent_dofs)
+        if not (float(cls_weight) > 0.0 and math.isfinite(float(cls_weight))):
+            raise ValueError(f"cls_weight (model.cls_weight) must be a positive number; got {cls_weight!r}")
+        if float(cls_weight) != 1.0:  # absent at eq. 3.2's weight: the sidecar stays as it was
+            self.config["cls_weight"] = float(cls_weight)
+        self.cls_weight = float(cls_weight)
         self.agent_dofs = agent_dofs
         self.n_dofs, self.latent_dim, self.hidden = n_dofs, latent_dim, hidden
         self.n_classes, self.p_drop, self.lam = n_classes, float(dropout), float(lam)
@@ -232,7 +240,7 @@ class RWAE(nn.Module):
             if targets_tm is None:
                 raise ValueError("an MTL RWAE (n_classes > 0) needs per-frame targets")
             cel = compute_weighted_cel_per_frame(out["logits"], targets_tm, mask_tm, class_weights)
-        return combine_losses(mask_tm, recon, mmd, self.lam, cel), out
+        return combine_losses(mask_tm, recon, mmd, self.lam, cel, self.cls_weight), out
 
     # ------------------------------------------------------------ numpy API
     def agent_width(self, agent: int | None) -> int:

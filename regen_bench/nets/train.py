@@ -61,6 +61,7 @@ class NetParams:
     mmd_scale_by_dim: bool = True
     recon: str = "sum"
     agent_dofs: tuple[int, ...] | None = None
+    cls_weight: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -300,7 +301,8 @@ def train_rwae(train: SequenceSet, val: SequenceSet | None, params: NetParams = 
     with _fork_rng(dev):
         torch.manual_seed(cfg.seed)
         model = RWAE(train.n_dofs, params.latent_dim, params.hidden, n_classes, params.dropout,
-                     params.lam, params.mmd_scale_by_dim, params.recon, params.agent_dofs).to(dev)
+                     params.lam, params.mmd_scale_by_dim, params.recon, params.agent_dofs,
+                     params.cls_weight).to(dev)
         return _fit(model, train, val, params.lr, cfg, dev, weights, n_classes > 0,
                     "mtl_rwae" if n_classes else "rwae")
 

@@ -43,6 +43,12 @@ def _lam(record: dict | None, role: str) -> float:
     return float(value) if value is not None else 1.0
 
 
+def _cls_weight(record: dict | None, role: str) -> float:
+    """``model.cls_weight`` of an MTL record (1, eq. 3.2, where absent or for another role)."""
+    model = ((record or {}).get("config") or {}).get("model") or {}
+    return float(model.get("cls_weight", 1.0)) if role == "mtl" else 1.0
+
+
 def _plot_term(ax, rows: pd.DataFrame, term: str, refit_epochs) -> None:
     search = rows[rows["stage"] == "search"]
     for (_, _), g in search.groupby(["trial", "fold"], sort=True):
@@ -64,14 +70,14 @@ def _plot_term(ax, rows: pd.DataFrame, term: str, refit_epochs) -> None:
     ax.set_ylabel(term)
 
 
-def _plot_shares(ax, rows: pd.DataFrame, lam: float) -> None:
+def _plot_shares(ax, rows: pd.DataFrame, lam: float, cls_weight: float = 1.0) -> None:
     refit = rows[(rows["stage"] == "refit") & (rows["split"] == "train")]
     if refit.empty:
         ax.set_axis_off()
         return
     g = refit[refit["seed"] == refit["seed"].min()].sort_values("epoch")
     parts = {"recon": g["recon"].to_numpy(float), "mmd": lam * g["mmd"].to_numpy(float),
-             "cel": g["cel"].to_numpy(float)}
+             "cel": cls_weight * g["cel"].to_numpy(float)}
     parts = {k: np.abs(v) for k, v in parts.items() if np.isfinite(v).any()}
     total = np.sum([np.nan_to_num(v) for v in parts.values()], axis=0)
     total = np.where(total > 0, total, np.nan)
@@ -108,7 +114,7 @@ def learning_curve_figure(history: pd.DataFrame, record: dict | None, title: str
             _plot_term(axes[i, j], r, term, epochs)
         used = len(terms)
         if role != "classifier":
-            _plot_shares(axes[used, j], r, _lam(record, role))
+            _plot_shares(axes[used, j], r, _lam(record, role), _cls_weight(record, role))
             used += 1
         for i in range(used, n_rows):
             axes[i, j].set_axis_off()

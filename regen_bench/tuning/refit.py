@@ -87,16 +87,17 @@ def search_history(study, role: str, n_folds: int) -> list[dict]:
     return rows
 
 
-def loss_shares(history: Sequence[dict], lam: float) -> dict:
-    """Each term's share of the training loss (eq. 3.2: ``recon + lam * mmd + cel``).
+def loss_shares(history: Sequence[dict], lam: float, cls_weight: float = 1.0) -> dict:
+    """Each term's share of the training loss (eq. 3.2: ``recon + lam * mmd + cls_weight * cel``).
 
     Returns ``{"first": {term: share}, "last": {...}, "mean": {...}}`` over the
-    training epochs (terms ``recon``, ``mmd`` (lam * MMD), ``cel`` where present), or {} without rows.
+    training epochs (terms ``recon``, ``mmd`` (lam * MMD), ``cel`` (cls_weight * CEL) where present),
+    or {} without rows.
     """
     rows = sorted((h for h in history if h["split"] == "train"), key=lambda h: h["epoch"])
     if not rows:
         return {}
-    scale = {"recon": 1.0, "mmd": float(lam), "cel": 1.0}
+    scale = {"recon": 1.0, "mmd": float(lam), "cel": float(cls_weight)}
     present = [k for k in scale if any(math.isfinite(float(h.get(k, math.nan))) for h in rows)]
     parts = np.array([[scale[k] * float(h[k]) for k in present] for h in rows])  # (epochs, terms)
     total = np.abs(parts).sum(axis=1, keepdims=True)
