@@ -15,12 +15,14 @@ defaults:
 seed: 0                 # run seed: cell, trial, fold and refit seeds derive from it
 device: cpu             # torch device for training (cpu | cuda)
 cache: true             # content-addressed stage cache under ${paths.sweeps}/cache
+networks: train         # train: search + refit each network stage (or reuse the cache) | reference: take the committed refit networks of the reference cells (paths.networks); a stage no reference cell trained is an error
 torch_threads: 1        # torch threads per job (1 when jobs run in parallel)
 max_parallel_cells: 2   # cap on cells computing at once on one machine (any launcher)
 sweep_name: ${data.name}-${profile.name}
 paths:
   results: results
   sweeps: sweeps
+  networks: results/reference-networks   # the committed reference networks (python -m regen_bench.reference_nets)
 
 progress: true          # tqdm bars per training (epochs, losses) on stderr
 
@@ -41,4 +43,4 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, force, seed, paths.results, paths.sweeps, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]
+        exclude_keys: [sweep, force, seed, paths.results, paths.sweeps, paths.networks, networks, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]

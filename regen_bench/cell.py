@@ -114,7 +114,9 @@ def _check_agent_layers(spec: CellSpec, prep) -> None:
 
 
 def _stage_row(stage: str, key: str, hit, **extra) -> dict:
+    imported = (hit.meta.get("result") or {}).get("imported_from")  # networks=reference
     return {"stage": stage, "key": key, "reused": bool(hit.reused), **extra,
+            **({"imported": imported} if imported else {}),
             "seconds": float(hit.meta.get("seconds", 0.0)), "wall_seconds": float(hit.seconds)}
 
 

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from regen_bench.stages import CellSpec
 
-__all__ = ["sequences_for", "model_agent_dofs", "model_input", "cls_weight", "search_batched", "refit_mode"]
+__all__ = ["sequences_for", "model_agent_dofs", "model_input", "cls_weight", "search_batched", "refit_mode",
+           "network_source"]
 
 
 def _option(spec: CellSpec, group: str, key: str, default):
@@ -71,3 +72,11 @@ def search_batched(spec: CellSpec) -> bool:
 def refit_mode(spec: CellSpec) -> str:
     """``tuning.refit_epochs`` (default ``search``): :mod:`regen_bench.tuning.refit`."""
     return str(_option(spec, "tuning", "refit_epochs", "search"))
+
+
+def network_source(spec: CellSpec) -> tuple[str, str]:
+    """``networks`` (``train``, default | ``reference``) and ``paths.networks``, the committed networks
+    (:mod:`regen_bench.reference_nets`)."""
+    config = spec.extra.get("config") or {}
+    return str(config.get("networks", "train")), str((config.get("paths") or {}).get("networks",
+                                                                                  "results/reference-networks"))

@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 
 from regen_bench.cache import StageCache, load_json, save_json, stage_key
-from regen_bench.net_options import (cls_weight, model_agent_dofs, model_input, refit_mode, search_batched,
-                                      sequences_for)
+from regen_bench.net_options import (cls_weight, model_agent_dofs, model_input, network_source, refit_mode,
+                                      search_batched, sequences_for)
+from regen_bench.reference_nets import compute_or_import
 
 __all__ = ["CellSpec", "derive_seed", "sequences_for", "model_input", "refit_mode", "run_search_stage",
            "search_batched", "model_agent_dofs", "STAGE_VERSIONS"]
@@ -345,8 +346,7 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
         return {"best_params": best["params"], "best_value": best["value"],
                 "seconds": time.perf_counter() - t0}
 
-    hit = cache.get_or_compute(role, key, compute)
-    return hit, key
+    return compute_or_import(cache, *network_source(spec), role, key, compute), key
 
 
 def load_search(hit):

@@ -217,11 +217,12 @@ def _data_options(group: dict, config: dict) -> Iterable[str]:
 CHECKS: dict[str, list] = {
     "": [number("seed", low=0, integer=True),
          text("device", r"cpu|cuda(:\d+)?|mps", "cpu, cuda, cuda:<index> or mps"),
-         flag("cache"), number("torch_threads", low=1, integer=True, optional=True),
+         flag("cache"), one_of("networks", ("train", "reference"), optional=True),  # = reference_nets.NETWORK_SOURCES
+         number("torch_threads", low=1, integer=True, optional=True),
          number("max_parallel_cells", low=1, integer=True, optional=True),
          text("sweep_name", r"[^/\\.][^/\\]*", "a folder name (no '/', not starting with '.')"),
          flag("progress", optional=True), flag("force", optional=True)],
-    "paths": [text("results"), text("sweeps")],
+    "paths": [text("results"), text("sweeps"), text("networks", optional=True)],
     "evaluation": [number("outer_folds", low=1, integer=True), one_of("outer_search", ("each", "first"))],
     "profile": [text("name"), number("epochs", low=1, integer=True), number("batch_size", low=1, integer=True),
                 number("n_trials", low=1, integer=True), number("n_folds", low=2, integer=True),

@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 
 from regen_bench.cache import save_json, stage_key
+from regen_bench.net_options import network_source
+from regen_bench.reference_nets import compute_or_import
 from regen_bench.stages import CellSpec, _collect_trials, _run_trials, _SearchFits, derive_seed, role_space
 
 __all__ = ["ROLE", "regressor_key", "run_regressor_stage", "STAGE_VERSION"]
@@ -90,4 +92,4 @@ def run_regressor_stage(cache, spec: CellSpec, prep, data_key: str, storage):
         save_json(directory / "search.json", {"trials": trials, "best": best, "history": histories})
         return {"best_params": best["params"], "best_value": best["value"], "seconds": time.perf_counter() - t0}
 
-    return cache.get_or_compute(ROLE, key, compute), key
+    return compute_or_import(cache, *network_source(spec), ROLE, key, compute), key
