@@ -114,6 +114,7 @@ def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
         cfg["input"] = model_input(spec)
     if refit_mode(spec) != "full":  # full: the refit as it was, under the keys it had
         cfg["refit_epochs"] = refit_mode(spec)
+        cfg["refit_keep"] = "last"  # the refit's final weights, where the search stopped
     if cls_weight(spec, role) != 1.0:  # eq. 3.2's weight keeps the keys as they were
         cfg["cls_weight"] = cls_weight(spec, role)
     if role in ("rwae", "mtl"):
@@ -149,6 +150,7 @@ class _SearchFits:
         self.both = role in ("rwae", "mtl")
         self.agent_dofs = model_agent_dofs(spec, prep) if self.both else None
         self.epochs = spec.epochs  # the refit's may be fewer (tuning.refit_epochs=search)
+        self.keep = "best"  # the refit under tuning.refit_epochs=search keeps its last epoch
         self._sets: dict = {}
 
     def sequence_set(self, idx):
@@ -178,7 +180,7 @@ class _SearchFits:
         sp = self.spec
         return TrainConfig(epochs=self.epochs, batch_size=sp.batch_size, patience=sp.patience,
                            seed=seed, device=sp.device, progress=bool(sp.extra.get("progress", False)),
-                           desc=desc)
+                           desc=desc, keep=self.keep)
 
     def fit(self, fits: list[tuple[dict, object, object, int, str]], batched: bool):
         """fits: ``(params, train_idx, val_idx or None, seed, desc)``; one TrainResult each."""
@@ -326,15 +328,17 @@ def run_search_stage(cache: StageCache, spec: CellSpec, role: str, prep, data_ke
             log.warning("%s: the chosen trial recorded no best epochs (a study from before "
                         "tuning.refit_epochs); the refit trains all %d epochs", role, spec.epochs)
         fits.epochs = refit["epochs"]
+        fits.keep = refit["keep"] = "last" if refit["mode"] == "search" else "best"
         log.info("%s refit: %d epochs (tuning.refit_epochs=%s; the chosen trial's best epochs %s)", role,
                  refit["epochs"], refit["mode"], refit["best_epochs"])
         refits = [(best["params"], prep.train_idx, None, derive_seed(spec.seed, role, "refit", s),
                    f"{role} refit {s}") for s in range(spec.refit_seeds)]
-        histories, shares = [], []
+        histories, shares, refit["kept_epochs"] = [], [], []
         for s, res in enumerate(fits.fit(refits, batched)):
             if res.status != "done":
                 raise RuntimeError(f"{role} refit seed {s} failed: {res.reason}")
             save_model(res.model, directory / f"model_s{s}.pt")
+            refit["kept_epochs"].append(int(res.best_epoch))
             for h in res.history:
                 histories.append({"seed": s, "role": role, **h})
             if role != "classifier":

@@ -78,7 +78,11 @@ def test_the_search_stage_refits_for_the_chosen_trials_median_best_epoch(tmp_pat
                 assert {h["split"] for h in rows} == {"train", "val"} and len(rows) == 12
                 assert best_epoch(rows) == e
         expected = int(np.floor(np.median(best["best_epochs"]) + 0.5)) + 1 if mode == "search" else 6
-        assert meta["refit_epochs"] == {"mode": mode, "best_epochs": best["best_epochs"], "epochs": expected}
+        # search: the refit keeps its final epoch's weights (where the search stopped); full: its lowest training loss
+        train = [h["loss"] for h in meta["history"]]
+        kept = [expected - 1] if mode == "search" else [int(np.argmin(train))]
+        assert meta["refit_epochs"] == {"mode": mode, "best_epochs": best["best_epochs"], "epochs": expected,
+                                        "keep": "last" if mode == "search" else "best", "kept_epochs": kept}
         assert len(meta["history"]) == expected  # the refit's training rows, one per epoch it trained
     assert metas["search"]["trials"] == metas["full"]["trials"]
 
@@ -101,3 +105,34 @@ def test_refit_epochs_full_keeps_the_keys_it_had():
                       "classifier", "d", "p") == search_key(full, "classifier", "d", "p")
     assert search_key(_tiny_spec("sweeps", "tuning.refit_epochs=full", "model.input=displacement"),
                       "classifier", "d", "p") != search_key(full, "classifier", "d", "p")
+
+
+@pytest.mark.parametrize("kind,n_classes", [("classifier", 3), ("rwae", 3)])
+def test_keep_last_returns_the_final_epochs_weights_solo_and_batched(kind, n_classes):
+    """TrainConfig.keep="last" (the refit under tuning.refit_epochs=search): the model where training
+    stopped, not the lowest training loss; batched members equal their solo fits."""
+    import torch
+
+    from regen_bench.nets import Member, NetParams, TrainConfig, train_classifier, train_members, train_rwae
+    from regen_bench.nets.toy import make_toy_set
+
+    torch.set_num_threads(1)
+    tr = make_toy_set(np.random.default_rng(0), 24, 8, 5, n_classes, min_steps=4)
+    params = NetParams(latent_dim=2, hidden=8, lr=0.3, dropout=0.2)  # a large step: a noisy training curve
+    solo = train_classifier if kind == "classifier" else train_rwae
+    runs = {keep: solo(tr, None, params, TrainConfig(epochs=5, batch_size=6, seed=3, keep=keep), n_classes=n_classes)
+            for keep in ("best", "last")}
+    train_loss = [h["loss"] for h in runs["best"].history]
+    assert runs["best"].best_epoch == int(np.argmin(train_loss)) < 4  # the curve is not monotone here
+    assert runs["last"].best_epoch == 4 and runs["last"].best_val_loss == pytest.approx(train_loss[-1])
+    assert runs["last"].history == runs["best"].history  # the same training, another checkpoint kept
+    differ = [not torch.equal(a, b) for a, b in zip(runs["best"].model.state_dict().values(),
+                                                    runs["last"].model.state_dict().values())]
+    assert any(differ)
+    batched = train_members(kind, [Member(params, 3, tr, None, "m")],
+                            TrainConfig(epochs=5, batch_size=6, keep="last"), n_classes=n_classes)[0]
+    assert batched.best_epoch == 4
+    for name, value in runs["last"].model.state_dict().items():
+        torch.testing.assert_close(batched.model.state_dict()[name], value, rtol=0, atol=2e-5)
+    with pytest.raises(ValueError, match="keep must be"):
+        solo(tr, None, params, TrainConfig(epochs=2, keep="first"), n_classes=n_classes)

@@ -32,7 +32,7 @@ from .classifier import Classifier
 from .data import DeviceSet, SequenceSet, check_targets, check_weights
 from .rwae import RWAE
 from .train import (_TERMS, NetParams, TrainConfig, TrainResult, _adam_kwargs, _fork_rng,
-                    _validate_common, resolve_device)
+                    _validate_common, last_checkpoint, resolve_device)
 
 __all__ = ["Member", "train_members"]
 
@@ -240,8 +240,11 @@ def _end_epoch(s: _State, present, ev, epoch, patience, kind):
         s.active = False
 
 
-def _finish(s: _State, d_max: int, n_classes: int, kind: str, seconds: float) -> TrainResult:
-    state = s.best_state if s.best_state is not None else s.leaves
+def _finish(s: _State, d_max: int, n_classes: int, kind: str, seconds: float, keep: str = "best") -> TrainResult:
+    last = keep == "last" and s.status == "done"
+    if last:  # the weights where training stopped
+        s.best_epoch, s.best_loss = last_checkpoint(s.history)
+    state = s.leaves if last or s.best_state is None else s.best_state
     s.model.load_state_dict(unpad_params(state, s.d_z, d_max, n_classes))
     model = s.model.cpu().eval()
     name = s.member.desc or kind
@@ -316,4 +319,4 @@ def train_members(kind: str, members: list[Member], cfg: TrainConfig = TrainConf
         bar.set_postfix(active=sum(s.active for s in states))
     bar.close()
     seconds = time.perf_counter() - t0
-    return [_finish(s, d_max, n_classes, kind, seconds) for s in states]
+    return [_finish(s, d_max, n_classes, kind, seconds, cfg.keep) for s in states]

@@ -82,6 +82,7 @@ class TrainConfig:
     progress: bool = False
     desc: str = ""
     compile: bool = False
+    keep: str = "best"   # best: the lowest validation (else training) loss | last: the final epoch's weights
 
 
 @dataclass
@@ -89,7 +90,7 @@ class TrainResult:
     """Outcome of one training run.
 
     model: best checkpoint (by validation loss; by training loss without a
-    validation set) on the CPU in eval mode. status: ``"done"`` or
+    validation set; the final epoch's weights with ``TrainConfig.keep="last"``) on the CPU in eval mode. status: ``"done"`` or
     ``"failed"`` (then ``reason`` says why; the model is the best checkpoint
     before the failure, or the weights just before the failing step if no
     epoch completed). best_epoch:
@@ -230,7 +231,9 @@ def _fit(model: nn.Module, train: SequenceSet, val: SequenceSet | None, lr: floa
                      best_loss)
             break
     bar.close()
-    if best_state is not None:
+    if cfg.keep == "last" and status == "done":
+        best_epoch, best_loss = last_checkpoint(history)  # the weights where training stopped
+    elif best_state is not None:
         model.load_state_dict(best_state)
     model = model.cpu().eval()
     if isinstance(model, RWAE):
@@ -270,6 +273,15 @@ def _validate_common(train: SequenceSet, val: SequenceSet | None, cfg: TrainConf
                          f"{cfg.batch_size}")
     if cfg.patience is not None and cfg.patience < 0:
         raise ValueError(f"patience must be None or >= 0; got {cfg.patience}")
+    if cfg.keep not in ("best", "last"):
+        raise ValueError(f"keep must be 'best' or 'last'; got {cfg.keep!r}")
+
+
+def last_checkpoint(history: list[dict]) -> tuple[int, float]:
+    """(epoch, loss) of the final epoch of a history: its validation loss, else its training loss."""
+    last = history[-1]["epoch"]
+    rows = {h["split"]: h["loss"] for h in history if h["epoch"] == last}
+    return int(last), float(rows.get("val", rows.get("train")))
 
 
 def _fork_rng(dev: torch.device):

@@ -6,7 +6,9 @@ stopped early "due to performance drops in-between checkpoints"):
 - ``search`` (default): the refit, which has no validation split, trains for
   the epoch count the search found best, the median over the chosen trial's
   folds of the validation-best epoch (0-based ``e`` counts ``e + 1`` epochs;
-  a half is rounded up), and keeps its lowest-training-loss epoch among them;
+  a half is rounded up), and keeps the weights of its final epoch, where the
+  search stopped (``TrainConfig.keep="last"``; keeping the lowest training loss
+  among those epochs went back as far as epoch 41 of 86 on a noisy curve);
 - ``full``: every epoch of the profile, the lowest training loss (the one-fit-to-the-end
   behaviour before this option).
 
