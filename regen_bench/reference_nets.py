@@ -75,18 +75,19 @@ def _copy_stage(source: Path, target: Path) -> dict[str, str]:
     return {p.name: _sha256(p) for p in sorted(target.iterdir()) if p.is_file()}
 
 
-def export_networks(results: str | Path, cache_root: str | Path, out: str | Path) -> dict:
-    """Copy the network stages of every ``<results>/<sweep>/<cell>/record.json`` from the stage
-    cache ``cache_root`` (``<stage>/<key>/``) into ``out``; merge ``out/index.json``.
+def export_networks(results: str | Path, cache_root: str | Path, out: str | Path, sweeps: str = "*") -> dict:
+    """Copy the network stages of every ``<results>/<sweep>/<cell>/record.json`` (``sweep`` matching the
+    glob ``sweeps``) from the stage cache ``cache_root`` (``<stage>/<key>/``) into ``out``; merge
+    ``out/index.json``.
 
     Returns the index. A record whose network stage is not in the cache is an error naming both.
     """
     results, cache_root, out = Path(results), Path(cache_root), Path(out)
     index_path = out / INDEX_FILE
     index = load_json(index_path) if index_path.is_file() else {"format": INDEX_FORMAT, "stages": {}}
-    records = sorted(results.glob("*/*/record.json"))
+    records = sorted(results.glob(f"{sweeps}/*/record.json"))
     if not records:
-        raise ValueError(f"export_networks: expected cell records {results}/<sweep>/<cell>/record.json; found none")
+        raise ValueError(f"export_networks: expected cell records {results}/{sweeps}/<cell>/record.json; found none")
     for path in records:
         cell = f"{path.parent.parent.name}/{path.parent.name}"
         for stage, key in _network_stages(load_json(path)):
@@ -158,7 +159,8 @@ def compute_or_import(cache, source: str, folder: str | Path, stage: str, key: s
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m regen_bench.reference_nets export --results DIR --cache DIR [--out DIR]`` | ``check [--out DIR]``."""
+    """``python -m regen_bench.reference_nets export --results DIR --cache DIR [--out DIR] [--sweeps GLOB]``
+    | ``check [--out DIR]``."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="python -m regen_bench.reference_nets")
@@ -166,10 +168,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results", default="results/reference", help="folder of <sweep>/<cell>/record.json")
     parser.add_argument("--cache", default="sweeps/cache", help="the stage cache that trained them")
     parser.add_argument("--out", default="results/reference-networks")
+    parser.add_argument("--sweeps", default="*", help="a glob of sweep folders under --results")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     try:
-        index = (export_networks(args.results, args.cache, args.out) if args.command == "export"
+        index = (export_networks(args.results, args.cache, args.out, args.sweeps) if args.command == "export"
                  else check_networks(args.out))
     except ValueError as err:
         log.error("%s", err)
