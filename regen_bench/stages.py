@@ -100,9 +100,6 @@ def derive_seed(seed: int, *parts) -> int:
     return int(np.random.SeedSequence(words).generate_state(1)[0] % (2**31 - 1))
 
 
-
-
-
 def _search_config(spec: CellSpec, role: str, agent_dofs=None) -> dict:
     cfg = {"space": role_space(spec, role), "epochs": spec.epochs, "batch_size": spec.batch_size,
            "n_trials": spec.n_trials, "n_folds": spec.n_folds, "refit_seeds": spec.refit_seeds,
@@ -137,7 +134,6 @@ def search_key(spec: CellSpec, role: str, data_key: str, prep_fingerprint: str, 
     fp = data_key if role == "rwae" else prep_fingerprint
     return stage_key(role, STAGE_VERSIONS[role], _search_config(spec, role, agent_dofs), fingerprint=fp,
                      seed=spec.seed)
-
 
 
 class _SearchFits:
