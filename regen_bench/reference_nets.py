@@ -127,16 +127,14 @@ def check_networks(folder: str | Path) -> dict:
 def import_network_stage(folder: str | Path, stage: str, key: str, directory: Path) -> dict:
     """Write the reference artifact ``stage/key`` of ``folder`` into the stage directory ``directory``
     (what the stage's compute would have written); returns the stage's recorded result."""
-    source = Path(folder) / stage / key
+    source, index = Path(folder) / stage / key, Path(folder) / INDEX_FILE
+    stages = load_json(index)["stages"] if index.is_file() else {}
     if not (source / "result.json").is_file():
-        index = Path(folder) / INDEX_FILE
-        known = sorted(k for k, e in (load_json(index)["stages"].items() if index.is_file() else [])
-                       if e.get("stage") == stage)
+        known = sorted(k for k, e in stages.items() if e.get("stage") == stage)
         raise ValueError(f"networks=reference: {folder} has no {stage} networks for key {key} (this cell's "
                          f"configuration differs from every reference cell's; {len(known)} {stage} keys there). "
                          "Train them (networks=train) or evaluate a configuration a reference cell trained")
-    index = Path(folder) / INDEX_FILE
-    files = ((load_json(index)["stages"].get(key) or {}).get("files") or {}) if index.is_file() else {}
+    files = (stages.get(key) or {}).get("files") or {}
     for path in sorted(source.iterdir()):
         if path.name in files and _sha256(path) != files[path.name]:
             raise ValueError(f"{path}: changed since it was exported (its sha256 differs from {index}'s)")

@@ -270,6 +270,6 @@ def compute_member_losses(p: dict, x, mask, y, weights, noise: dict, d_max: int,
     if logits is not None:
         cel = compute_weighted_cel_per_frame(logits, y, mask, weights)
         terms["cel"] = torch.where(mask, cel, zero).sum((0, 2)) / n_valid
-        total = total + (terms["cel"] if cls_weight == 1.0 else cls_weight * terms["cel"])
+        total = total + cls_weight * terms["cel"]
     terms["loss"] = total
     return terms, logits

@@ -310,6 +310,6 @@ def combine_losses(mask: torch.Tensor, recon: torch.Tensor | None = None,
         total = total + lam * out["mmd"]
     if cel is not None:
         out["cel"] = torch.where(mask, cel, torch.zeros_like(cel)).sum() / n_valid
-        total = total + (out["cel"] if cls_weight == 1.0 else cls_weight * out["cel"])
+        total = total + cls_weight * out["cel"]  # x * 1.0 is x exactly: eq. 3.2's bits at the default
     out["loss"] = total
     return out
