@@ -179,3 +179,27 @@ def test_cuda_forward_matches_cpu():
     x = _x()
     cpu = net.encode(x)
     np.testing.assert_allclose(net.to("cuda").encode(x), cpu, atol=1e-4)
+
+
+def test_eval_mode_context_switches_only_when_a_submodule_trains():
+    """The per-step guard: eval inside; a training module comes back training; a module whose
+    submodules are all in eval mode is not touched (no ``train`` call); a mixed one ends in eval
+    mode, as ``module.train(False)`` leaves it."""
+    from regen_bench.nets.rwae import _eval_mode
+
+    net = RWAE(6, latent_dim=3, hidden=8, n_classes=2)
+    net.train()
+    with _eval_mode(net):
+        assert not any(m.training for m in net.modules())
+    assert all(m.training for m in net.modules())
+    net.eval()
+    calls = []
+    net.train = lambda mode=True: calls.append(mode)  # an instance attribute shadows Module.train
+    with _eval_mode(net):
+        pass
+    assert calls == []
+    del net.train
+    next(iter(net.children())).train()  # mixed: the root in eval mode, one child training
+    with _eval_mode(net):
+        assert not any(m.training for m in net.modules())
+    assert not any(m.training for m in net.modules())

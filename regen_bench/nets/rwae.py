@@ -360,15 +360,22 @@ def _check_agent_dofs(agent_dofs, n_dofs: int) -> tuple[int, ...] | None:
 
 
 class _eval_mode:
-    """Context manager: module in eval mode, previous mode restored after."""
+    """Context manager: module in eval mode, previous mode restored after.
+
+    A module whose submodules are all in eval mode already is left alone (the same end state):
+    ``Module.train`` sets the flag of every submodule through ``Module.__setattr__``, and the
+    streaming pipeline enters this once per step (about a quarter of a latent decode step's time)."""
 
     def __init__(self, module: nn.Module):
         self.module = module
 
     def __enter__(self):
         self.was = self.module.training
-        self.module.eval()
+        self.switch = self.was or any(m.training for m in self.module.modules())
+        if self.switch:
+            self.module.eval()
 
     def __exit__(self, *exc):
-        self.module.train(self.was)
+        if self.switch:
+            self.module.train(self.was)
         return False
