@@ -392,3 +392,35 @@ def test_per_recording_values_decide_with_holm_and_finding_4_is_an_intersection_
     worse = {**THESIS_LIKE, ("cl", "noseg", "accuracy"): 1.1}
     four = findings_frame(summary, records, _per_recording(records, worse, rng)).query("finding == '4'").iloc[0]
     assert four["verdict"] == "contradicted" and four["b_model"] == "cl"
+
+
+def test_tuned_and_displacement_runs_are_variants_that_pair_only_like_with_like(tmp_path):
+    """bip=tuned (selection cv) and model.input=displacement records are runs of their own: 6c
+    compares the tuned run with the thesis-selection run, and the EnKF run pairs with the thesis
+    run only (not with the tuned or the displacement run, which share its filter and library)."""
+    root = tmp_path / "res"
+    shutil.copytree(REFERENCE / "synthetic-smoke", root / "synthetic-smoke")
+    _as_variant(root, "synthetic-smoke-tuned", ["cl-seg", "cl-noseg"], selection="cv")
+    _as_variant(root, "synthetic-smoke-enkf", ["cl-noseg"], filter="enkf")
+    _as_variant(root, "synthetic-smoke-displacement", ["cl-noseg"])
+    for name in ("record.json", "status.json"):
+        path = root / "synthetic-smoke-displacement" / "cl-noseg" / name
+        record = json.loads(path.read_text())
+        if "config" in record:
+            record["config"]["model"]["input"] = "displacement"
+        path.write_text(json.dumps(record))
+    results = load_results(root)
+    variants = results.records.groupby("sweep")["variant"].agg(lambda v: set(v)).to_dict()
+    assert variants == {"synthetic-smoke": {""}, "synthetic-smoke-tuned": {"bip=tuned"},
+                        "synthetic-smoke-enkf": {"filter=enkf"},
+                        "synthetic-smoke-displacement": {"input=displacement"}}
+    frame = findings_frame(summarise_metrics(results.metrics), results.records)
+    six_c = frame[frame["finding"] == "6c"]
+    assert list(zip(six_c["a_variant"], six_c["b_variant"], six_c["a_segmentation"])) == [
+        ("bip=tuned", "", "seg"), ("bip=tuned", "", "noseg")]
+    six_b = frame[frame["finding"] == "6b"]
+    assert list(zip(six_b["a_variant"], six_b["b_variant"])) == [("filter=enkf", "")]
+    settings = run_settings(results.records).set_index("variant")
+    assert settings.loc["bip=tuned", "selection"] == "cv" and settings.loc["", "selection"] == "intprim"
+    assert settings.loc["input=displacement", "input"] == "displacement"
+    assert set(frame.loc[frame["run"] == "input=displacement", "finding"]) <= {"B1", "B2"}

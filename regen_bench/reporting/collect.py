@@ -8,9 +8,10 @@ folder, prefixed by that folder's name when several are read) and the
 configuration it belongs to (``data``, ``variant``, ``model``,
 ``segmentation``).
 
-``variant`` names a non-thesis BIP setting (``bip=anchored``, ``filter=enkf``,
-``library=single``) and is otherwise empty, unless two cells of the same (data,
-variant, model, segmentation) report overlapping seeds (two sweeps of the same
+``variant`` names a non-thesis setting (``bip=anchored``, ``filter=enkf``,
+``library=single``, ``bip=tuned``, ``input=displacement``:
+:func:`~regen_bench.reporting.runs.variant_label`) and is otherwise empty, unless two cells of
+the same (data, variant, model, segmentation) report overlapping seeds (two sweeps of the same
 grid); then the sweep name is added, so both stay visible. Cells of the same configuration
 with disjoint seeds are pooled, so several one-seed sweeps give mean +- std.
 """
@@ -28,6 +29,7 @@ from regen_bench.reporting.files import ReportError
 from regen_bench.reporting.files import read_bench as _read_bench
 from regen_bench.reporting.files import read_csv as _read_csv
 from regen_bench.reporting.files import read_examples as _read_examples
+from regen_bench.reporting.runs import variant_label
 from regen_bench.tracking.records import METRIC_COLUMNS, RecordError, read_json, read_status
 
 __all__ = ["ReportError", "Results", "load_results", "find_cell_dirs", "config_key_columns",
@@ -252,7 +254,7 @@ def _cell_info(root: Path, cell_dir: Path, multi_root: bool) -> dict:
         "seconds": float(status.get("seconds") or 0.0),
         "target_fps": _target_fps(record), "class_names": _class_names(record),
         "best_params": record.get("best_params"), "search_space": record.get("search_space"),
-        "record": record, "bip_variant": _bip_variant(record),
+        "record": record, "bip_variant": variant_label(record),
     }
 
 
@@ -357,19 +359,6 @@ def load_results(dirs: list[str | Path] | str | Path) -> Results:
         phase_trace=tidy("phase_trace", ["cell_id", "seed", "classification", "recording", "t", "phase", "truth"]),
         bench=_read_bench(dirs),
     )
-
-
-def _bip_variant(record: dict) -> str:
-    """``"bip=anchored"``, ``"filter=enkf"``, ``"library=single"``... from a record's axes and its
-    BIP config (``bip.anchor``); "" for the thesis BIP setting (unanchored EKF, gated library)."""
-    axes = record.get("axes") or {}
-    if axes.get("generator") not in (None, "bip"):  # another generator: the BIP settings do not apply
-        return f"generator={axes['generator']}"
-    bip = (record.get("config") or {}).get("bip")
-    parts = ["bip=anchored"] if isinstance(bip, dict) and bip.get("anchor") else []
-    parts += [f"{k}={axes[k]}" for k, default in (("filter", "ekf"), ("library", "per_class"))
-              if axes.get(k) not in (None, default)]
-    return " ".join(parts)
 
 
 def _assign_variants(records: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:

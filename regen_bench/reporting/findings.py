@@ -5,7 +5,8 @@ mean, sample std and count over refit seeds per configuration, table, classifica
 and the collected records (one row per cell, ``Results.records``):
 
 - :func:`run_settings`: one row per run (data set and ``variant``, the rows of Tables 4.3/4.4)
-  with its BIP setting read from the records' config: filter, library, anchored, profile;
+  with its setting read from the records' config (:mod:`regen_bench.reporting.runs`): filter,
+  library, anchored, selection, input, profile;
 - :func:`comparisons`: the comparisons of every finding (:data:`FINDINGS`) a run's records allow;
 - :func:`findings_frame`: one tidy row per comparison: both quantities (names, cells, mean, std,
   n), the difference, the combined std and the verdict of :func:`decide`.
@@ -32,6 +33,7 @@ import pandas as pd
 from regen_bench.reporting.baseline_rows import BASELINE_MODELS
 from regen_bench.reporting.collect import MODEL_ORDER, SEGMENTATION_ORDER, config_key_columns
 from regen_bench.reporting.findings_rows import decide_rows, load_per_recording, recording_stats
+from regen_bench.reporting.runs import SETTING_DEFAULTS, partners, run_settings
 from regen_bench.reporting.tablebase import lookup_summary
 
 __all__ = ["FINDINGS", "VERDICTS", "VERDICT_RULE", "AA_FALSE_SHARE", "Quantity", "Comparison", "combined_std",
@@ -69,6 +71,11 @@ FINDINGS: dict[str, tuple[str, str]] = {
            "beyond the thesis: the ensemble BIP (bip.filter=enkf) infers the controlled agent better "
            "than the thesis's EKF: BIP MSE (optimal) of the EnKF cell < the EKF cell, same "
            "configuration, data, profile, library and anchoring"),
+    "6c": ("Tuned BIP beats intprim's recipe",
+           "beyond the thesis: the BIP whose basis cap and noise scale are chosen by cross-validation "
+           "(bip=tuned) infers the controlled agent better than intprim's fixed recipe: BIP MSE "
+           "(optimal) of the tuned cell < the thesis-selection cell, same configuration, data, "
+           "profile, filter, library and anchoring"),
     "B1": ("BIP beats holding still",
            "baseline: the pipeline's BIP MSE (NN classification) < holding the start pose, per "
            "configuration"),
@@ -161,35 +168,6 @@ def decide(difference: float, se: float, n_a: int, n_b: int, expected: int, *,
     return "inconclusive"
 
 
-def _bip_setting(record: dict) -> dict[str, str]:
-    """filter, library, anchored and profile of one record (older records: the thesis defaults)."""
-    record = record if isinstance(record, dict) else {}
-    axes, cfg = record.get("axes") or {}, record.get("config") or {}
-    bip = cfg.get("bip") if isinstance(cfg.get("bip"), dict) else {}
-    profile = cfg.get("profile")
-    profile = profile.get("name") if isinstance(profile, dict) else profile
-    return {"filter": str(axes.get("filter") or bip.get("filter") or "ekf"),
-            "library": str(axes.get("library") or bip.get("library") or "per_class"),
-            "anchored": "anchored" if bip.get("anchor") else "unanchored",
-            "profile": str(profile or "unknown")}
-
-
-def run_settings(records: pd.DataFrame) -> pd.DataFrame:
-    """One row per run (``data``, ``variant``): ``run`` label, ``sweeps``, ``profile``, ``filter``,
-    ``library``, ``anchored`` (cells of one run that disagree: their values joined by "/")."""
-    columns = ["data", "variant", "run", "sweeps", "profile", "filter", "library", "anchored"]
-    rows = []
-    for (data, variant), group in records.groupby(["data", "variant"], sort=True):
-        settings = [_bip_setting(r) for r in group["record"]] if "record" in group else [{}]
-        row = {"data": str(data), "variant": str(variant),
-               "sweeps": ", ".join(sorted(group["sweep"].astype(str).unique()))}
-        for key in ("profile", "filter", "library", "anchored"):
-            row[key] = "/".join(sorted({s.get(key, "unknown") for s in settings}))
-        row["run"] = row["variant"] or row["sweeps"]
-        rows.append(row)
-    return pd.DataFrame(rows, columns=columns)
-
-
 def _thesis_comparisons(run: dict, configs: set) -> list[Comparison]:
     """Findings 1-5 and the baselines B1/B2, for the configurations the run has."""
     v, out = run["variant"], []
@@ -231,31 +209,28 @@ def _ordered_configs(configs: set) -> list[tuple[str, str]]:
     return sorted(configs, key=lambda c: (models.index(c[0]), seg_rank.get(c[1], len(seg_rank)), c[1]))
 
 
-def _partners(runs: pd.DataFrame, run: dict, **want) -> list[dict]:
-    """Runs of the same data, profile and anchoring whose settings match ``want``."""
-    same = runs[(runs["data"] == run["data"]) & (runs["profile"] == run["profile"])
-                & (runs["anchored"] == run["anchored"])]
-    for key, value in want.items():
-        same = same[same[key] == value]
-    return [r for r in same.to_dict("records") if r["variant"] != run["variant"]]
-
-
 def _variant_comparisons(runs: pd.DataFrame, configs_of: dict) -> list[Comparison]:
-    """Finding 6: gated vs single library (6a), EnKF vs EKF (6b), where both runs exist."""
+    """Finding 6: gated vs single library (6a), EnKF vs EKF (6b), tuned vs intprim selection (6c),
+    where both runs exist."""
     out = []
     for run in runs.to_dict("records"):
         mine = configs_of[(run["data"], run["variant"])]
         if run["library"] == "single":
-            gated = (_partners(runs, run, library="per_class", filter=run["filter"])
-                     or _partners(runs, run, library="per_class", filter="ekf"))
+            gated = (partners(runs, run, library="per_class", filter=run["filter"])
+                     or partners(runs, run, library="per_class", filter="ekf"))
             for other in gated:
                 for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
                     out.append(Comparison("6a", Quantity(model, seg, "4.4", "nn", "bip_mse", other["variant"]),
                                           Quantity(model, seg, "4.4", "nn", "bip_mse", run["variant"]), -1))
         elif run["filter"] == "enkf" and run["library"] == "per_class":
-            for other in _partners(runs, run, library="per_class", filter="ekf"):
+            for other in partners(runs, run, library="per_class", filter="ekf"):
                 for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
                     out.append(Comparison("6b", Quantity(model, seg, "4.4", "optimal", "bip_mse", run["variant"]),
+                                          Quantity(model, seg, "4.4", "optimal", "bip_mse", other["variant"]), -1))
+        if run["selection"] == "cv":
+            for other in partners(runs, run, selection="intprim", filter=run["filter"], library=run["library"]):
+                for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
+                    out.append(Comparison("6c", Quantity(model, seg, "4.4", "optimal", "bip_mse", run["variant"]),
                                           Quantity(model, seg, "4.4", "optimal", "bip_mse", other["variant"]), -1))
     return out
 
@@ -322,7 +297,7 @@ def _seed_verdict(c: Comparison, row: dict, margin: float) -> str:
 def _seed_row(lookup: dict, done: dict, cells: dict, run: dict, c: Comparison, b: Quantity) -> dict:
     """The seed-level part of a row: both quantities (mean, std, n over seeds), d and SE."""
     row = {"finding": c.finding, "data": run["data"], "run": run["run"], "profile": run["profile"],
-           "filter": run["filter"], "library": run["library"], "anchored": run["anchored"]}
+           **{key: run[key] for key in SETTING_DEFAULTS}}
     for side, q in (("a", c.a), ("b", b)):
         v = _value(lookup, run["data"], q, done)
         dofs = lookup.get(Quantity(q.model, q.segmentation, "4.4", q.classification if q.table == "4.4"
@@ -375,7 +350,7 @@ def _row(lookup, done, cells, values, run, c: Comparison) -> dict:
 def findings_frame(summary: pd.DataFrame, records: pd.DataFrame, per_recording: pd.DataFrame | None = None
                    ) -> pd.DataFrame:
     """One tidy row per comparison (see module doc): ``finding, data, run, profile, filter, library,
-    anchored, {a,b}_{model,segmentation,variant,baseline,table,classification,metric,mean,std,n,
+    anchored, selection, input, {a,b}_{model,segmentation,variant,baseline,table,classification,metric,mean,std,n,
     failed,dofs,cells}, difference, ci_low, ci_high, p, p_holm, unit, n_units, margin,
     seed_difference, combined_std, expected, verdict`` (``cells``: the cell ids the quantity pools,
     space-separated; ``unit``: "recordings" (paired per-recording statistics) or "seeds" (the seed

@@ -16,6 +16,7 @@ import pandas as pd
 
 from regen_bench.reporting.collect import config_label, model_label, segmentation_label
 from regen_bench.reporting.findings import FINDINGS, VERDICT_RULE, findings_frame
+from regen_bench.reporting.runs import SETTING_DEFAULTS
 from regen_bench.reporting.render import tex_escape
 from regen_bench.reporting.tablebase import PM, Table
 
@@ -66,7 +67,9 @@ def _ci(row: dict) -> str:
 
 
 def _bip_text(row: dict) -> str:
-    return f"{row['filter']}, {_LIBRARIES.get(row['library'], row['library'])}, {row['anchored']}"
+    """``"ekf, gated, unanchored"``, then the selection and network input where not the thesis's."""
+    extra = [f"{row[k]} {k}" for k in ("selection", "input") if row.get(k, SETTING_DEFAULTS[k]) != SETTING_DEFAULTS[k]]
+    return ", ".join([row["filter"], _LIBRARIES.get(row["library"], row["library"]), row["anchored"], *extra])
 
 
 def _text_rows(frame: pd.DataFrame) -> list[list[str]]:
@@ -134,9 +137,9 @@ def _tally(counts: dict[str, int]) -> str:
 
 
 def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
-    """Per run (rows: data, run, BIP setting; per data set the unanchored EKF with the gated
-    library first, then anchored, other filters, the single library) the tally of each finding's
-    verdicts (columns).
+    """Per run (rows: data, run, BIP setting; per data set the thesis setting first, then runs with
+    another network input, the tuned BIP, anchored, the single library, another filter) the tally
+    of each finding's verdicts (columns).
 
     ``frame``: :func:`~regen_bench.reporting.findings.findings_frame`. The CSV has the same rows,
     with one count column per finding and verdict (``<finding>_<verdict>``, e.g. ``1_holds``,
@@ -146,20 +149,19 @@ def findings_summary_table(frame: pd.DataFrame, *, revision: str = "") -> Table:
     counts = [f"{f}_{w.replace(' ', '_')}" for f in findings for w in _TALLY_WORDS.values()]
     rows, numbers = [], []
     if not frame.empty:
-        order = frame.assign(_k=[(r["data"], r["filter"] != "ekf", r["library"] != "per_class",
-                                  r["anchored"] == "anchored", r["run"]) for r in frame.to_dict("records")])
+        order = frame.assign(_k=[(r["data"], *(r[k] != v for k, v in SETTING_DEFAULTS.items()), r["run"])
+                                 for r in frame.to_dict("records")])
         order = order.sort_values("_k", kind="stable")  # per data set: the thesis BIP setting first
         for (data, run), group in order.groupby(["data", "run"], sort=False):
             first = group.iloc[0].to_dict()
             per = {f: {v: int(((group["finding"] == f) & (group["verdict"] == v)).sum()) for v in _TALLY_WORDS}
                    for f in findings}
             rows.append([data, run, _bip_text(first)] + [_tally(per[f]) for f in findings])
-            row = {"data": data, "run": run, "filter": first["filter"], "library": first["library"],
-                   "anchored": first["anchored"]}
+            row = {"data": data, "run": run, **{k: first[k] for k in SETTING_DEFAULTS}}
             row.update({f"{f}_{w.replace(' ', '_')}": per[f][v] for f in findings for v, w in _TALLY_WORDS.items()})
             numbers.append(row)
     text = pd.DataFrame(rows, columns=headers)
-    data = pd.DataFrame(numbers, columns=["data", "run", "filter", "library", "anchored"] + counts)
+    data = pd.DataFrame(numbers, columns=["data", "run", *SETTING_DEFAULTS] + counts)
     caption = ("The verdicts of the findings table tallied per run and finding (number of comparisons with "
                "each verdict; '-': the run has none of that finding's comparisons). Same rule and records as "
                "report/tables/findings.md. " + revision).strip()
