@@ -26,6 +26,9 @@ paths:
 
 progress: true          # tqdm bars per training (epochs, losses) on stderr
 
+records:                # what a cell's record keeps besides its metrics
+  learning_curves: all  # all: history.csv holds every epoch of the refits and of every search trial x fold | refit: the refits' only (the search curves stay in the stage cache; the committed thesis-profile references use it, for size)
+
 evaluation:             # outer cross-validation (README: "Outer cross-validation over subject groups")
   outer_folds: 1        # 1: the thesis's single train/test split; K > 1: K outer folds, each recording tested once
   outer_search: each    # each: every fold searches anew | first: folds > 0 refit fold 0's choice (leaks)
@@ -43,4 +46,4 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        exclude_keys: [sweep, force, seed, paths.results, paths.sweeps, paths.networks, networks, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]
+        exclude_keys: [sweep, force, seed, paths.results, paths.sweeps, paths.networks, networks, records.learning_curves, profile, data, hydra.launcher.n_jobs, max_parallel_cells, cache, device, progress, tuning.storage]

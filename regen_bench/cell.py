@@ -261,19 +261,20 @@ def compute_cell(spec: CellSpec, out: Path, job_dir: Path) -> dict:
         stages = [st for f in folds for st in f["stages"]]
     write_per_recording(out, [r for f in folds for r in f["rows"]["per_recording"]])
     _write_rows(out / "phase_trace.csv", [r for f in folds for r in f["rows"]["phase_trace"]],
-                ["cell", "seed", "fold", "classification", "recording", "t", "phase", "truth"])
+                ["cell", "seed", "fold", "classification", "recording", "t", "phase", "truth"], figure_only=True)
     cs = cache.stats()
     cache.close()
     return {"stages_reused": sum(st["reused"] for st in stages if st["stage"] != "prep"),
             "stages": sum(st["stage"] != "prep" for st in stages), "cache": cs}
 
 
-def _write_rows(path: Path, rows: list[dict], columns: list[str]) -> None:
+def _write_rows(path: Path, rows: list[dict], columns: list[str], figure_only: bool = False) -> None:
+    """``rows`` as a CSV; ``figure_only``: numbers only a figure draws, 7 significant digits."""
     import pandas as pd
 
-    from regen_bench.tracking.records import write_csv
+    from regen_bench.tracking.records import FIGURE_FLOAT_FORMAT, write_csv
 
-    write_csv(path, pd.DataFrame(rows, columns=columns))
+    write_csv(path, pd.DataFrame(rows, columns=columns), float_format=FIGURE_FLOAT_FORMAT if figure_only else "%.17g")
 
 
 def _write_basis(out: Path, basis: list[dict]) -> None:

@@ -42,6 +42,7 @@ from regen_bench.data.frames import FRAMES, UP_AXES
 from regen_bench.data.loaders import LOADERS, loader_options
 from regen_bench.data.prepare import SEGMENT_SOURCES, ZCV_METHODS
 from regen_bench.methods.options import RECOGNIZER_KINDS, generator_rules, recognizer_problems
+from regen_bench.tracking.records import LEARNING_CURVES
 
 __all__ = ["ConfigError", "Rule", "CHECKS", "one_of", "number", "flag", "text", "optional_list",
            "resolve_config", "validate_config", "config_problems"]
@@ -224,6 +225,7 @@ CHECKS: dict[str, list] = {
          flag("progress", optional=True), flag("force", optional=True)],
     "paths": [text("results"), text("sweeps"), text("networks", optional=True)],
     "evaluation": [number("outer_folds", low=1, integer=True), one_of("outer_search", ("each", "first"))],
+    "records": [one_of("learning_curves", LEARNING_CURVES, optional=True)],
     "profile": [text("name"), number("epochs", low=1, integer=True), number("batch_size", low=1, integer=True),
                 number("n_trials", low=1, integer=True), number("n_folds", low=2, integer=True),
                 number("test_fraction", low=0, high=1, low_open=True, high_open=True),

@@ -137,6 +137,31 @@ def test_a_three_fold_cell_tests_every_recording_once(kfold):
     assert {st["fold"] for st in rec["stages"]} == {0, 1, 2}
 
 
+def test_the_history_keeps_the_inner_search_fold_beside_the_outer_fold(kfold):
+    """history.csv under K outer folds: ``fold`` is the search's inner CV fold (profile=smoke: 2),
+    ``outer_fold`` the outer one; each outer fold holds every trial x inner fold and the refits."""
+    hist = pd.read_csv(kfold / "history.csv")
+    assert list(hist.columns) == ["cell", "seed", "role", "epoch", "split", "loss", "recon", "mmd", "cel",
+                                  "stage", "trial", "fold", "outer_fold"]
+    search = hist[hist["stage"] == "search"]
+    assert sorted(search["outer_fold"].unique()) == [0, 1, 2]
+    for _, g in search.groupby("outer_fold"):
+        assert sorted(g["fold"].unique()) == [0, 1]
+    assert sorted(hist.loc[hist["stage"] == "refit", "outer_fold"].unique()) == [0, 1, 2]
+
+
+def test_records_learning_curves_refit_keeps_the_refits_curves_only(kfold, tmp_path):
+    proc = _run(tmp_path, "records.learning_curves=refit", f"paths.sweeps={kfold.parents[2] / 'sweeps'}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    hist = pd.read_csv(_record(tmp_path) / "history.csv")
+    assert set(hist["stage"]) == {"refit"} and sorted(hist["outer_fold"].unique()) == [0, 1, 2]
+    full = pd.read_csv(kfold / "history.csv")
+    assert len(hist) == (full["stage"] == "refit").sum()
+    for metric_file in ("metrics.csv", "per_recording.csv"):  # the same numbers otherwise
+        ours, theirs = _files(_record(tmp_path))[metric_file], _files(kfold)[metric_file]
+        pd.testing.assert_frame_equal(ours, theirs)
+
+
 def test_a_kill_in_a_later_fold_resumes_per_fold_to_the_uninterrupted_record(kfold, tmp_path):
     failed = _run(tmp_path, script=FAIL_ONCE)
     assert failed.returncode != 0 and "simulated kill in outer fold 2" in failed.stdout + failed.stderr
@@ -189,3 +214,9 @@ def test_regen_report_compare_prints_paired_differences(kfold, tmp_path, capsys)
     same = next(x for x in out.splitlines() if " linear " in x and "cel" in x)
     assert same.split()[6] == "0" and same.split()[-2] == "1"    # identical: d = 0, p = 1
     assert report_main(["--compare", str(kfold.parent), str(tmp_path / "missing")]) == 2
+
+
+def test_records_learning_curves_is_validated():
+    problems = [p for p in config_problems({"records": {"learning_curves": "search"}}) if p.startswith("records.")]
+    assert len(problems) == 1 and "records.learning_curves: expected one of" in problems[0], problems
+    assert not [p for p in config_problems({"records": {"learning_curves": "refit"}}) if p.startswith("records.")]

@@ -62,3 +62,24 @@ def test_table_a1_states_the_refit_epochs(smoke_sweep):
     assert column in table.text.columns
     shown = table.text[column].iloc[1:]
     assert shown.str.fullmatch(r"[12] \(search\)").all(), shown.tolist()
+
+
+def test_a_k_fold_history_draws_its_first_outer_fold_only():
+    rows = []
+    for outer in (0, 1, 2):
+        for trial in (0, 1):
+            for fold in (0, 1):
+                for split in ("train", "val"):
+                    rows += [{"cell": "c", "seed": None, "role": "classifier", "epoch": e, "split": split,
+                              "loss": 1.0 / (e + 1 + outer), "stage": "search", "trial": trial, "fold": fold,
+                              "outer_fold": outer} for e in range(3)]
+        rows += [{"cell": "c", "seed": 0, "role": "classifier", "epoch": e, "split": "train", "loss": 1.0 / (e + 1),
+                  "stage": "refit", "trial": None, "fold": None, "outer_fold": outer} for e in range(3)]
+    fig = learning_curve_figure(pd.DataFrame(rows), {}, "CL (No Seg)")
+    try:
+        assert fig._suptitle.get_text() == "CL (No Seg) (outer fold 0 of 3)"
+        ax = fig.axes[0]
+        # outer fold 0: 2 trials x 2 inner folds x (train, val) curves + a best-epoch dot each, one refit
+        assert len(ax.lines) == 2 * 2 * 2 + 2 * 2 + 1
+    finally:
+        plt.close(fig)

@@ -9,7 +9,8 @@ for the RWAE roles a last row with each term's share of the refit's training
 loss (``recon``, ``lambda * mmd``, ``cel``; lambda from the record's best
 parameters). Thin lines: the search (train blue, validation orange); black:
 the refits; dots: each trial x fold's validation-best epoch; the dashed line:
-the epoch count the refit trained (``tuning.refit_epochs``).
+the epoch count the refit trained (``tuning.refit_epochs``). Under K outer folds
+(an ``outer_fold`` column) the figure shows the first outer fold's searches and refits.
 """
 
 from __future__ import annotations
@@ -94,6 +95,10 @@ def learning_curve_figure(history: pd.DataFrame, record: dict | None, title: str
     if history.empty:
         return None
     rows = learning_rows(history)
+    if "outer_fold" in rows and rows["outer_fold"].notna().any():  # K outer folds: the first one's curves
+        folds = sorted(rows["outer_fold"].dropna().unique())
+        rows = rows[rows["outer_fold"] == folds[0]]
+        title = f"{title} (outer fold {int(folds[0])} of {len(folds)})"
     roles = [r for r in _ROLES if r in set(rows["role"].astype(str))]
     if not roles:
         return None

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from regen_bench.tracking.records import FORMAT_VERSION, METRIC_COLUMNS, write_csv, write_examples, write_json
+from regen_bench.tracking.records import (FIGURE_FLOAT_FORMAT, FORMAT_VERSION, METRIC_COLUMNS, write_csv,
+                                          write_examples, write_json)
 
 __all__ = ["cell_axes", "capture_environment", "git_state", "CODE_PATHS", "base_record", "write_record", "select_examples",
            "zcv_frame", "write_per_recording", "write_kfold_record", "pool_fold_metrics"]
@@ -112,9 +113,14 @@ def _search_rows(spec, searches) -> tuple[dict, list, list]:
             trial_rows.append(row)
         for h in meta["history"]:  # the refits, then every search trial x fold (issue 24)
             hist_rows.append({"cell": spec.cell, "stage": "refit", **h})
-        for h in meta.get("search_history", []):
+        for h in (meta.get("search_history", []) if _learning_curves(spec) == "all" else []):
             hist_rows.append({"cell": spec.cell, "stage": "search", **h})
     return best, trial_rows, hist_rows
+
+
+def _learning_curves(spec) -> str:
+    """``records.learning_curves`` of the cell (``all`` where absent)."""
+    return str(((spec.extra.get("config") or {}).get("records") or {}).get("learning_curves") or "all")
 
 
 def _class_distribution(spec, prep) -> pd.DataFrame:
@@ -215,9 +221,10 @@ def write_kfold_record(spec, out: Path, folds: list[dict], search: str, seconds:
     for k, f in enumerate(folds):
         _, t, h = _search_rows(spec, f["searches"])
         trials += _with_fold(t, k)
-        history += _with_fold(h, k)
+        history += [{**r, "outer_fold": k} for r in h]  # its "fold" is the search's inner CV fold
     write_csv(out / "trials.csv", pd.DataFrame(trials))
-    write_csv(out / "history.csv", pd.DataFrame(history).reindex(columns=_HISTORY_COLUMNS + ["fold"]))
+    write_csv(out / "history.csv", pd.DataFrame(history).reindex(columns=_HISTORY_COLUMNS + ["outer_fold"]),
+              float_format=FIGURE_FLOAT_FORMAT)
 
 
 def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, examples, seconds: float,
@@ -250,7 +257,8 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
     write_csv(out / "per_class.csv", pd.DataFrame(rows["per_class"]))
     write_csv(out / "confusion.csv", pd.DataFrame(rows["confusion"]))
     write_csv(out / "trials.csv", pd.DataFrame(trial_rows))
-    write_csv(out / "history.csv", pd.DataFrame(hist_rows).reindex(columns=_HISTORY_COLUMNS))
+    write_csv(out / "history.csv", pd.DataFrame(hist_rows).reindex(columns=_HISTORY_COLUMNS),
+              float_format=FIGURE_FLOAT_FORMAT)
     write_csv(out / "class_distribution.csv", _class_distribution(spec, prep))
     # Figure 3.2: the zero-velocity segmentation of one DOF of one training recording
     r = int(prep.train_idx[0])

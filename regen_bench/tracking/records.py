@@ -19,7 +19,8 @@ A cell directory holds small files only (the schema is ``FORMAT_VERSION``):
 ``confusion.csv``   ``cell, seed, true, pred, value`` (rows normalised to 1)
 ``history.csv``     ``cell, seed, role, epoch, split, loss, recon, mmd, cel, stage, trial, fold``
     (per epoch and split ``train``/``val``; ``stage`` ``refit``: a refit seed's curve, ``search``: a
-    trial x fold's; files written before these three columns hold refits only)
+    trial x (inner CV) fold's, absent with ``records.learning_curves=refit``; files written before
+    these three columns hold refits only; 7 significant digits, as ``phase_trace.csv``)
 ``class_distribution.csv``  ``cell, level, class, timesteps``
 ``zcv_example.csv`` ``t, position, velocity, threshold, event`` (Figure 3.2)
 ``examples.npz``    one test interaction per class (metres), see ``write_examples``
@@ -40,8 +41,9 @@ With ``evaluation.outer_folds`` K > 1 the record also holds, per outer fold:
 ``record.json`` ``outer_folds``: ``{"k", "search", "folds": [{"fold", "train", "test",
     "test_frames", "test_recordings", "best_params"}]}``; its ``stages`` rows carry ``fold``;
     ``best_params`` / ``split`` are fold 0's.
-``per_class.csv``, ``confusion.csv``, ``bip_basis.csv``, ``trials.csv``, ``history.csv`` gain a
-    ``fold`` column.
+``per_class.csv``, ``confusion.csv``, ``bip_basis.csv``, ``trials.csv`` gain a ``fold`` column,
+    ``history.csv`` an ``outer_fold`` column (its ``fold`` is the search's inner CV fold; records
+    written before it have the outer fold in a second ``fold`` column that overwrote the inner one).
 
 Every file is written to a temporary name in the same directory and renamed
 into place, so a reader never sees a torn file; ``status.json`` is written
@@ -141,9 +143,17 @@ def write_json(path: str | os.PathLike, obj: Mapping[str, Any]) -> Path:
     return atomic_write_text(path, text + "\n")
 
 
-def write_csv(path: str | os.PathLike, frame: pd.DataFrame) -> Path:
-    """Deterministic CSV (no index, full float precision)."""
-    return atomic_write_text(path, frame.to_csv(index=False, float_format="%.17g", lineterminator="\n"))
+#: ``records.learning_curves``: what history.csv keeps (all: refits and every search trial x fold;
+#: refit: the refits' curves only)
+LEARNING_CURVES = ("all", "refit")
+#: float format of the files whose numbers only draw figures (history.csv, phase_trace.csv): 7
+#: significant digits (relative error < 1e-7); every other file keeps full precision
+FIGURE_FLOAT_FORMAT = "%.7g"
+
+
+def write_csv(path: str | os.PathLike, frame: pd.DataFrame, float_format: str = "%.17g") -> Path:
+    """Deterministic CSV (no index; full float precision unless ``float_format`` says otherwise)."""
+    return atomic_write_text(path, frame.to_csv(index=False, float_format=float_format, lineterminator="\n"))
 
 
 def write_status(cell_dir: str | os.PathLike, *, status: str, reason: str, cell: str,
