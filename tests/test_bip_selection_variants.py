@@ -78,3 +78,37 @@ def test_cv_reads_training_recordings_only_and_picks_a_grid_point(prep):
     assert (capped_candidates(GRID, best[0]), best[1]) == (chosen.candidates, chosen.noise_scale)
     with pytest.raises(ValueError, match="folds"):
         select_by_cv(fit, cfg, (), GateConfig(), perception, obs, ctl, prep.targets)
+
+
+def test_cv_fits_once_per_cap_and_fold_and_scores_as_a_fit_per_grid_point(prep):
+    """The noise scale does not enter the fit: select_by_cv fits 5 caps x folds libraries (not 20 x
+    folds), and its scores equal those of a library fitted at each grid point's own scale."""
+    import dataclasses
+
+    import torch
+
+    from regen_bench.nets import Classifier
+    from regen_bench.pipeline import BipConfig, GateConfig, RawPerception, build_library, collect_demos
+    from regen_bench.pipeline.library_cv import CV_BASIS_SIZES, CV_NOISE_SCALES, capped_candidates, cv_mse, select_by_cv
+
+    obs, ctl = list(prep.observed), list(prep.controlled)
+    calls = []
+
+    def fit(idx, cfg):
+        calls.append(cfg.noise_scale)
+        demos, offsets = collect_demos(prep.segments, obs, ctl, idx, len(prep.class_names))
+        return build_library(demos, offsets, prep.class_names, prep.class_cyclic, obs[0].shape[1], cfg)
+
+    torch.manual_seed(0)
+    perception = RawPerception(Classifier(obs[0].shape[1], len(prep.class_names), hidden=8).eval())
+    cfg = BipConfig(candidates=tuple(GRID), criterion="bic", selection="cv")
+    _, rows = select_by_cv(fit, cfg, prep.folds, GateConfig(), perception, obs, ctl, prep.targets)
+    assert len(calls) == len(CV_BASIS_SIZES) * len(prep.folds)
+    for row in rows[:: len(prep.folds) * 3]:  # every third grid point, fold 0: refit at its own scale
+        trial = dataclasses.replace(cfg, candidates=capped_candidates(GRID, row["basis_cap"]),
+                                    noise_scale=row["noise_scale"])
+        fit_idx, val_idx = prep.folds[row["fold"]]
+        lib = fit([int(i) for i in fit_idx], trial)
+        val = [int(i) for i in val_idx]
+        assert cv_mse(lib, GateConfig(), perception, [obs[i] for i in val], [ctl[i] for i in val],
+                      [prep.targets[i] for i in val]) == row["mse"]

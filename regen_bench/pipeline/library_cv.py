@@ -78,11 +78,14 @@ def select_by_cv(fit, config, folds, gate, perception, observed_rep, controlled,
     rows, scores = [], {}
     for cap in CV_BASIS_SIZES:
         cands = capped_candidates(config.candidates, cap)
+        # the noise scale only enters the filters (PrimitiveLibrary.make_filter), not the fit: one
+        # fit per cap and fold serves every scale (a quarter of the fits, the same libraries)
+        fitted = [fit([int(i) for i in fit_idx], dataclasses.replace(config, candidates=cands))
+                  for fit_idx, _ in folds]
         for scale in CV_NOISE_SCALES:
-            trial = dataclasses.replace(config, candidates=cands, noise_scale=float(scale))
             per_fold = []
-            for f, (fit_idx, val_idx) in enumerate(folds):
-                lib = fit([int(i) for i in fit_idx], trial)
+            for f, ((_, val_idx), base) in enumerate(zip(folds, fitted)):
+                lib = dataclasses.replace(base, config=dataclasses.replace(base.config, noise_scale=float(scale)))
                 val = [int(i) for i in val_idx]
                 mse = cv_mse(lib, gate, perception, [observed_rep[i] for i in val], [controlled[i] for i in val],
                              [targets[i] for i in val])
