@@ -46,11 +46,28 @@ def prep():
     return prepare_dataset(load_dataset("synthetic", seed=0, n_recordings=30), setting="noseg", seed=0)
 
 
-def test_cv_reads_training_recordings_only_and_picks_a_grid_point(prep):
+def _cv_parts(prep, obs, ctl, calls=None):
+    """``(fit, perception, config)`` of a CV on ``obs``/``ctl`` (per recording): ``fit`` builds a
+    library on the given recordings' demos (appending each call's noise scale to ``calls``),
+    the perception an untrained seeded raw-joint classifier."""
     import torch
 
     from regen_bench.nets import Classifier
-    from regen_bench.pipeline import BipConfig, GateConfig, RawPerception, build_library, collect_demos
+    from regen_bench.pipeline import BipConfig, RawPerception, build_library, collect_demos
+
+    def fit(idx, cfg):
+        if calls is not None:
+            calls.append(cfg.noise_scale)
+        demos, offsets = collect_demos(prep.segments, obs, ctl, idx, len(prep.class_names))
+        return build_library(demos, offsets, prep.class_names, prep.class_cyclic, obs[0].shape[1], cfg)
+
+    torch.manual_seed(0)
+    perception = RawPerception(Classifier(obs[0].shape[1], len(prep.class_names), hidden=8).eval())
+    return fit, perception, BipConfig(candidates=tuple(GRID), criterion="bic", selection="cv")
+
+
+def test_cv_reads_training_recordings_only_and_picks_a_grid_point(prep):
+    from regen_bench.pipeline import GateConfig
     from regen_bench.pipeline.library_cv import CV_BASIS_SIZES, CV_NOISE_SCALES, capped_candidates, select_by_cv
 
     obs = [x.copy() for x in prep.observed]
@@ -58,14 +75,7 @@ def test_cv_reads_training_recordings_only_and_picks_a_grid_point(prep):
     for i in prep.test_idx:  # any use of a test recording would make the CV scores NaN or fail
         obs[i][:] = np.nan
         ctl[i][:] = np.nan
-
-    def fit(idx, cfg):
-        demos, offsets = collect_demos(prep.segments, obs, ctl, idx, len(prep.class_names))
-        return build_library(demos, offsets, prep.class_names, prep.class_cyclic, obs[0].shape[1], cfg)
-
-    torch.manual_seed(0)
-    perception = RawPerception(Classifier(obs[0].shape[1], len(prep.class_names), hidden=8).eval())
-    cfg = BipConfig(candidates=tuple(GRID), criterion="bic", selection="cv")
+    fit, perception, cfg = _cv_parts(prep, obs, ctl)
     chosen, rows = select_by_cv(fit, cfg, prep.folds, GateConfig(), perception, obs, ctl, prep.targets)
     assert len(rows) == len(CV_BASIS_SIZES) * len(CV_NOISE_SCALES) * len(prep.folds)
     assert all(np.isfinite(r["mse"]) for r in rows)
@@ -85,23 +95,12 @@ def test_cv_fits_once_per_cap_and_fold_and_scores_as_a_fit_per_grid_point(prep):
     folds), and its scores equal those of a library fitted at each grid point's own scale."""
     import dataclasses
 
-    import torch
-
-    from regen_bench.nets import Classifier
-    from regen_bench.pipeline import BipConfig, GateConfig, RawPerception, build_library, collect_demos
-    from regen_bench.pipeline.library_cv import CV_BASIS_SIZES, CV_NOISE_SCALES, capped_candidates, cv_mse, select_by_cv
+    from regen_bench.pipeline import GateConfig
+    from regen_bench.pipeline.library_cv import CV_BASIS_SIZES, capped_candidates, cv_mse, select_by_cv
 
     obs, ctl = list(prep.observed), list(prep.controlled)
     calls = []
-
-    def fit(idx, cfg):
-        calls.append(cfg.noise_scale)
-        demos, offsets = collect_demos(prep.segments, obs, ctl, idx, len(prep.class_names))
-        return build_library(demos, offsets, prep.class_names, prep.class_cyclic, obs[0].shape[1], cfg)
-
-    torch.manual_seed(0)
-    perception = RawPerception(Classifier(obs[0].shape[1], len(prep.class_names), hidden=8).eval())
-    cfg = BipConfig(candidates=tuple(GRID), criterion="bic", selection="cv")
+    fit, perception, cfg = _cv_parts(prep, obs, ctl, calls)
     _, rows = select_by_cv(fit, cfg, prep.folds, GateConfig(), perception, obs, ctl, prep.targets)
     assert len(calls) == len(CV_BASIS_SIZES) * len(prep.folds)
     for row in rows[:: len(prep.folds) * 3]:  # every third grid point, fold 0: refit at its own scale
