@@ -215,23 +215,22 @@ def _variant_comparisons(runs: pd.DataFrame, configs_of: dict) -> list[Compariso
     out = []
     for run in runs.to_dict("records"):
         mine = configs_of[(run["data"], run["variant"])]
+
+        def pair(finding: str, classification: str, others: list[dict], run_is_a: bool = True) -> None:
+            """BIP MSE of ``run`` against each of ``others`` (A < B expected), per shared configuration."""
+            for other in others:
+                a, b = (run, other) if run_is_a else (other, run)
+                for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
+                    out.append(Comparison(finding, Quantity(model, seg, "4.4", classification, "bip_mse", a["variant"]),
+                                          Quantity(model, seg, "4.4", classification, "bip_mse", b["variant"]), -1))
+
         if run["library"] == "single":
-            gated = (partners(runs, run, library="per_class", filter=run["filter"])
-                     or partners(runs, run, library="per_class", filter="ekf"))
-            for other in gated:
-                for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
-                    out.append(Comparison("6a", Quantity(model, seg, "4.4", "nn", "bip_mse", other["variant"]),
-                                          Quantity(model, seg, "4.4", "nn", "bip_mse", run["variant"]), -1))
+            pair("6a", "nn", partners(runs, run, library="per_class", filter=run["filter"])
+                 or partners(runs, run, library="per_class", filter="ekf"), run_is_a=False)
         elif run["filter"] == "enkf" and run["library"] == "per_class":
-            for other in partners(runs, run, library="per_class", filter="ekf"):
-                for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
-                    out.append(Comparison("6b", Quantity(model, seg, "4.4", "optimal", "bip_mse", run["variant"]),
-                                          Quantity(model, seg, "4.4", "optimal", "bip_mse", other["variant"]), -1))
+            pair("6b", "optimal", partners(runs, run, library="per_class", filter="ekf"))
         if run["selection"] == "cv":
-            for other in partners(runs, run, selection="intprim", filter=run["filter"], library=run["library"]):
-                for model, seg in _ordered_configs(mine & configs_of[(other["data"], other["variant"])]):
-                    out.append(Comparison("6c", Quantity(model, seg, "4.4", "optimal", "bip_mse", run["variant"]),
-                                          Quantity(model, seg, "4.4", "optimal", "bip_mse", other["variant"]), -1))
+            pair("6c", "optimal", partners(runs, run, selection="intprim", filter=run["filter"], library=run["library"]))
     return out
 
 
