@@ -210,29 +210,28 @@ def write_kfold_record(spec, out: Path, folds: list[dict], search: str, seconds:
     frames = {k: int(sum(len(f["prep"].targets[i]) for i in f["prep"].test_idx)) for k, f in enumerate(folds)}
     pooled = pool_fold_metrics(fold_rows, frames)
     stages = [{**st, "fold": k} for k, f in enumerate(folds) for st in f["stages"]]
+    per_fold = [_search_rows(spec, f["searches"]) for f in folds]  # (best, trials, history) per fold
+    trials = [r for k, (_, t, _) in enumerate(per_fold) for r in _with_fold(t, k)]
+    # history's "fold" is the search's inner CV fold: the outer one goes into "outer_fold"
+    history = [{**r, "outer_fold": k} for k, (_, _, h) in enumerate(per_fold) for r in h]
     write_record(spec, out, first["ds"], first["prep"], first["searches"], stages,
                  {**rows, "metrics": pooled.to_dict("records")}, first["examples"], seconds,
                  extra={"outer_folds": {"k": len(folds), "search": search, "folds": [
                      {"fold": k, "train": len(f["prep"].train_idx), "test": len(f["prep"].test_idx),
                       "test_frames": frames[k], "test_recordings": [int(i) for i in f["prep"].test_idx],
-                      "best_params": _search_rows(spec, f["searches"])[0]} for k, f in enumerate(folds)]}})
+                      "best_params": per_fold[k][0]} for k, f in enumerate(folds)]}},
+                 search_tables=(trials, pd.DataFrame(history).reindex(columns=_HISTORY_COLUMNS + ["outer_fold"])))
     write_csv(out / "fold_metrics.csv", fold_rows)
-    trials, history = [], []
-    for k, f in enumerate(folds):
-        _, t, h = _search_rows(spec, f["searches"])
-        trials += _with_fold(t, k)
-        history += [{**r, "outer_fold": k} for r in h]  # its "fold" is the search's inner CV fold
-    write_csv(out / "trials.csv", pd.DataFrame(trials))
-    write_csv(out / "history.csv", pd.DataFrame(history).reindex(columns=_HISTORY_COLUMNS + ["outer_fold"]),
-              float_format=FIGURE_FLOAT_FORMAT)
 
 
 def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, examples, seconds: float,
-                 extra: dict | None = None) -> None:
+                 extra: dict | None = None, search_tables: tuple | None = None) -> None:
     """Write record.json and the tidy files of a computed cell into ``out``.
 
     ``rows``: ``{"metrics", "per_class", "confusion"}`` lists of row dicts;
-    ``searches``: ``{role: (models, search.json dict, CacheHit)}``; ``extra``: more record.json keys.
+    ``searches``: ``{role: (models, search.json dict, CacheHit)}``; ``extra``: more record.json keys;
+    ``search_tables``: ``(trials.csv rows, history.csv frame)`` to write instead of ``searches``'
+    (the K outer folds' own, :func:`write_kfold_record`).
     """
     from regen_bench.segmentation import zcv_signals
 
@@ -256,9 +255,9 @@ def write_record(spec, out: Path, ds, prep, searches, stages, rows: dict, exampl
     write_csv(out / "metrics.csv", pd.DataFrame(rows["metrics"], columns=METRIC_COLUMNS))
     write_csv(out / "per_class.csv", pd.DataFrame(rows["per_class"]))
     write_csv(out / "confusion.csv", pd.DataFrame(rows["confusion"]))
-    write_csv(out / "trials.csv", pd.DataFrame(trial_rows))
-    write_csv(out / "history.csv", pd.DataFrame(hist_rows).reindex(columns=_HISTORY_COLUMNS),
-              float_format=FIGURE_FLOAT_FORMAT)
+    trials, history = search_tables or (trial_rows, pd.DataFrame(hist_rows).reindex(columns=_HISTORY_COLUMNS))
+    write_csv(out / "trials.csv", pd.DataFrame(trials))
+    write_csv(out / "history.csv", history, float_format=FIGURE_FLOAT_FORMAT)
     write_csv(out / "class_distribution.csv", _class_distribution(spec, prep))
     # Figure 3.2: the zero-velocity segmentation of one DOF of one training recording
     r = int(prep.train_idx[0])
